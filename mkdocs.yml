@@ -41,7 +41,7 @@ nav:
       - gnep: api/gnep.md
       - "ridecharge: the slot game": api/ridecharge-game.md
       - "ridecharge: the simulation": api/ridecharge-simulation.md
-      - analysis: api/analysis.md
+      - ridecharge.analysis: api/analysis.md
 
 markdown_extensions:
   - admonition

@@ -10,7 +10,7 @@ Protections compared:
 - ``none``: no worker initializer and no SIGTERM handler, as before issue
   13 (the pool is still killed on an exception or Ctrl-C in the main
   process, which is why SIGINT is clean in both rows);
-- ``pdeathsig+watchdog``: :func:`analysis.sweep_workers.worker_init`
+- ``pdeathsig+watchdog``: :func:`ridecharge.analysis.sweep_workers.worker_init`
   (``prctl(PR_SET_PDEATHSIG, SIGKILL)`` plus a thread polling the main
   process) and SIGTERM raised as an interrupt that kills the workers (the
   sweep's default).
@@ -35,7 +35,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 _DISABLE = (
     "import contextlib\n"
-    "import analysis.sweep_workers as w\n"
+    "import ridecharge.analysis.sweep_workers as w\n"
     "w.worker_init = w._ping\n"  # a module-level no-op taking one argument
     "w.sigterm_interrupts = contextlib.nullcontext\n"
 )
@@ -45,8 +45,8 @@ def _script(folder: Path, protect: bool) -> str:
     return (
         ("" if protect else _DISABLE)
         + "from pathlib import Path\n"
-        "from analysis.sweep import run_sweep\n"
-        "from tests.analysis.test_faults import fault_run, fault_specs\n"
+        "from ridecharge.analysis.sweep import run_sweep\n"
+        "from tests.ridecharge.analysis.test_faults import fault_run, fault_specs\n"
         "if __name__ == '__main__':\n"
         f"    specs = fault_specs(Path({str(folder)!r}), 6, delay=60)\n"
         f"    run_sweep(specs, {str(folder / 'r')!r}, workers=2, run_fn=fault_run,\n"

@@ -23,8 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from analysis.sweep import load_results, run_sweep
-from analysis.table import build_table, table_grid, to_csv, to_markdown
+from ridecharge.analysis.sweep import load_results, run_sweep
+from ridecharge.analysis.table import build_table, table_grid, to_csv, to_markdown
 
 TARGET_S = 600.0
 FULL_SEEDS = 100

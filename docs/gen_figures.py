@@ -5,17 +5,17 @@ Two small, real runs of the project's own commands, cheap enough for every CI ru
 - ``ridecharge run`` (BAU and case 1, sunny, the built-in day, seed 0): its
   per-run panels (``figures/run/<case>_<panel>.png``) and its BAU-vs-case-1
   comparison panels (``figures/run/compare_<panel>.png``);
-- a Table-2-like figure from a tiny sweep (:func:`analysis.table.table_grid`
+- a Table-2-like figure from a tiny sweep (:func:`ridecharge.analysis.table.table_grid`
   on five configurations x :data:`SEEDS` seeds, drawn by
-  :func:`analysis.table.plot_table`): ``figures/table2.png`` and
-  ``figures/table2.csv`` (the numbers behind it, :func:`analysis.table.to_csv`);
+  :func:`ridecharge.analysis.table.plot_table`): ``figures/table2.png`` and
+  ``figures/table2.csv`` (the numbers behind it, :func:`ridecharge.analysis.table.to_csv`);
 - the example notebooks (``notebooks/*.py``, jupytext percent format),
   executed in a fresh kernel (nbclient) and turned into the pages
   ``figures/notebooks/<name>.md`` with their outputs.
 
 The mkdocs hook (``docs/hooks.py``) calls :func:`ensure_figures` before every
 build: the figures are regenerated when a source file of ``gnep``,
-``ridecharge``, ``analysis``, ``notebooks`` or this script changed since they were made (a
+``ridecharge`` (with ``ridecharge.analysis``), ``notebooks`` or this script changed since they were made (a
 hash of those files is kept in ``figures/.sources``), and reused otherwise.
 Run it by hand with ``python docs/gen_figures.py [--force]``.
 """
@@ -42,7 +42,7 @@ NOTEBOOKS = ROOT / "notebooks"
 #: for an interval without a warning).
 SEEDS = 5
 _STAMP = FIGURES / ".sources"
-_PACKAGES = ("gnep", "ridecharge", "analysis")
+_PACKAGES = ("gnep", "ridecharge")
 
 
 def sources_hash() -> str:
@@ -71,8 +71,8 @@ def _run_panels(work: Path, out: Path) -> None:
 
 
 def _table_figure(work: Path, out: Path) -> None:
-    from analysis.sweep import load_results, run_sweep
-    from analysis.table import TABLE2_CONFIGS, build_table, plot_table, table_grid, to_csv
+    from ridecharge.analysis.sweep import load_results, run_sweep
+    from ridecharge.analysis.table import TABLE2_CONFIGS, build_table, plot_table, table_grid, to_csv
 
     configs = [c for c in TABLE2_CONFIGS
                if (c.case, c.weather, c.willingness) in {
@@ -179,7 +179,7 @@ def generate(force: bool = False) -> bool:
     RuntimeError
         If a run of the project's commands fails.
     """
-    from analysis.stats import FewSeedsWarning
+    from ridecharge.analysis.stats import FewSeedsWarning
 
     digest = sources_hash()
     if not force and _STAMP.is_file() and _STAMP.read_text().strip() == digest:

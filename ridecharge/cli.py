@@ -24,7 +24,7 @@ and renames it into place, so the folder holds one complete run or none (a
 rerun replaces it whole; a failed or interrupted one leaves it as it was),
 and prints the demand loader's drop report (kept, dropped per reason,
 sampled out). Per the architecture, this module and
-``analysis`` are the only writers of files; the plots come from
+``ridecharge.analysis`` are the only writers of files; the plots come from
 :mod:`ridecharge.plots`.
 
 Examples
@@ -246,14 +246,14 @@ _ANALYSIS_COMMANDS = (
      "authors' implementation choices alone and all of them, over N seeds; "
      "write OUT/ablation.md and OUT/ablation.csv."),
 )
-"""(name, help, description) of the subcommands implemented in :mod:`analysis`."""
+"""(name, help, description) of the subcommands implemented in :mod:`ridecharge.analysis`."""
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``ridecharge`` argument parser.
 
     ``run`` and ``scenario`` live here; ``table``, ``figures``, ``schemes`` and
-    ``ablation`` are implemented in the experiment layer (``analysis.<name>``,
+    ``ablation`` are implemented in the experiment layer (``ridecharge.analysis.<name>``,
     each providing ``add_<name>_arguments`` and ``<name>_command``): the
     command line is the one place where the layers meet.
 
@@ -308,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     scen.set_defaults(handler=_cmd_scenario)
 
     for name, help_, description in _ANALYSIS_COMMANDS:
-        module = import_module(f"analysis.{name}")
+        module = import_module(f"ridecharge.analysis.{name}")
         command = sub.add_parser(name, help=help_, description=description)
         getattr(module, f"add_{name}_arguments")(command)
         command.set_defaults(handler=getattr(module, f"{name}_command"))

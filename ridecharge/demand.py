@@ -54,7 +54,7 @@ Calibration. With that earlier, easier day the simulated BAU missed no ride
 (QoS 100 %) where the paper reports 94.5 % on the TLC day. The hop decay,
 the evening peak and the commute shares were tuned by hand until the
 paper preset's BAU reproduced the paper's BAU: ``python -m
-analysis.calibrate_demand --seeds 40`` (BAU, random initial SOC, the
+ridecharge.analysis.calibrate_demand --seeds 40`` (BAU, random initial SOC, the
 preset's demand day ``demand_seed=0``) gives QoS 94.7 % ± 0.3 (95 % CI;
 paper 94.5 %), about 130 missed rides per day, 95 % of them between 17:00
 and 21:00 (paper: mostly 18:00–20:00) and a BAU charging peak at 13–16 h

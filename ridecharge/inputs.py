@@ -1,6 +1,6 @@
 """Demand files as a run uses them: one loader and one check for ``run`` and sweeps.
 
-``ridecharge run`` and :func:`analysis.sweep.run_sweep` read a demand file
+``ridecharge run`` and :func:`ridecharge.analysis.sweep.run_sweep` read a demand file
 with :func:`load_demand_file` and check it with :func:`check_demand`, so a
 bad file is rejected with the same message by both, before anything is
 simulated or written. The checks are kept apart from the CSV and parquet

@@ -10,7 +10,7 @@ Three sources:
 * :func:`paper_profile` — the **paper preset**: a compact parametric curve
   per weather scenario (:data:`WEATHERS`) whose parameters were fitted to
   the authors' normalized minute profiles (their ``PV_norm.csv``, columns
-  ``Sunny``, ``Cloud am``, ``Cloud pm``) by ``analysis/fit_pv.py``. Only the
+  ``Sunny``, ``Cloud am``, ``Cloud pm``) by ``ridecharge/analysis/fit_pv.py``. Only the
   fitted parameters are embedded (:data:`PAPER_PROFILES`), not the data.
 * :func:`pvlib_profile` — pvlib clear-sky irradiance for a place and date,
   with the cloud scenarios applied as the preset's cloud modulation.
@@ -206,7 +206,7 @@ def _normalize_peak(raw: np.ndarray, what: str) -> np.ndarray:
     return out
 
 
-# Fitted by analysis/fit_pv.py to the authors' PV_norm.csv (per-minute,
+# Fitted by ridecharge/analysis/fit_pv.py to the authors' PV_norm.csv (per-minute,
 # 00:00-23:59; columns Sunny, Cloud am, Cloud pm), weighted least squares on
 # minutes, hourly means and daily energy. Achieved daily-energy error and
 # hourly-means correlation are listed in the docstring of `paper_profile`.
@@ -238,7 +238,7 @@ _PAPER_WINDOWS: dict[str, tuple[tuple[float, float, float], ...]] = {
 
 #: The paper preset: one :class:`ParametricProfile` per weather in
 #: :data:`WEATHERS`, fitted to the authors' ``PV_norm.csv`` (see module
-#: docstring and ``analysis/fit_pv.py``).
+#: docstring and ``ridecharge/analysis/fit_pv.py``).
 PAPER_PROFILES: Mapping[str, ParametricProfile] = MappingProxyType(
     {
         weather: ParametricProfile(
@@ -276,7 +276,7 @@ def paper_profile(weather: str = "sunny") -> np.ndarray:
 
     Notes
     -----
-    Parameters in :data:`PAPER_PROFILES`, fitted by ``analysis/fit_pv.py``
+    Parameters in :data:`PAPER_PROFILES`, fitted by ``ridecharge/analysis/fit_pv.py``
     to the authors' ``PV_norm.csv``. Against that file, the daily energy
     differs by -0.27 % (sunny), +0.16 % (cloudy_am) and +0.14 % (cloudy_pm),
     and the correlation of the 24 hourly means is 0.99992, 0.99922 and

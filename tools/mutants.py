@@ -136,7 +136,7 @@ MUTANTS: tuple[Mutant, ...] = (
 def _copy_tree(dest: Path) -> None:
     ignore = shutil.ignore_patterns(".git", "__pycache__", ".hypothesis", "runs", "site",
                                     "*.egg-info", ".pytest_cache")
-    for name in ("gnep", "ridecharge", "analysis", "tests"):
+    for name in ("gnep", "ridecharge", "tests"):
         shutil.copytree(ROOT / name, dest / name, ignore=ignore)
     shutil.copy2(ROOT / "pyproject.toml", dest / "pyproject.toml")
 

@@ -27,7 +27,7 @@ from ridecharge.pv import (
 # Hourly means (24 clock hours, 00-01 h first) and daily energies [peak-hours]
 # of the authors' normalized PV curves (their PV_norm.csv: 1440 per-minute
 # rows, columns Sunny / Cloud am / Cloud pm), derived from that file by
-# `python -m analysis.fit_pv PATH/TO/PV_norm.csv --table`. The file itself is
+# `python -m ridecharge.analysis.fit_pv PATH/TO/PV_norm.csv --table`. The file itself is
 # not part of this repository.
 CSV_HOURLY_MEANS = {
     "sunny": (

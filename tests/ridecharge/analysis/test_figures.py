@@ -1,4 +1,4 @@
-"""Tests of analysis.figures: averaging math, figure specs, every drawing, the command."""
+"""Tests of ridecharge.analysis.figures: averaging math, figure specs, every drawing, the command."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy import stats
 
-from analysis.figures import (
+from ridecharge.analysis.figures import (
     FIGURES,
     FigureConfig,
     FigureOutput,
@@ -35,7 +35,7 @@ from analysis.figures import (
     select_figures,
     summarize_runs,
 )
-from analysis.report import to_html, to_markdown
+from ridecharge.analysis.report import to_html, to_markdown
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 STATIONS = ("3", "5", "8", "9")
@@ -339,7 +339,7 @@ def test_figures_command_rejects_bad_input(tmp_path: Path, capsys: pytest.Captur
 
 
 def test_match_notes_name_the_smallest_matching_fleet_and_willingness() -> None:
-    from analysis.figures import _match_notes
+    from ridecharge.analysis.figures import _match_notes
 
     by = {f.name: f for f in FIGURES}
     fleet = by["fleet_size"]

@@ -1,6 +1,6 @@
 """The results folder of a sweep: checksummed files, a rebuildable index, quarantine.
 
-Layout (see :mod:`analysis.sweep`)::
+Layout (see :mod:`ridecharge.analysis.sweep`)::
 
     results_dir/
         runs/<run_id>.parquet      one row; its SHA-256 in the file's metadata
@@ -337,7 +337,7 @@ def load_results(results_dir: str | Path, *, run_ids: Iterable[str] | None = Non
     Parameters
     ----------
     results_dir : str or Path
-        Folder written by :func:`analysis.sweep.run_sweep`.
+        Folder written by :func:`ridecharge.analysis.sweep.run_sweep`.
     run_ids : iterable of str, optional
         Keep only these runs (e.g. ``[s.run_id for s in specs]``).
     spec_columns : iterable of str
@@ -382,7 +382,7 @@ def load_failures(results_dir: str | Path) -> pd.DataFrame:
     Parameters
     ----------
     results_dir : str or Path
-        Folder written by :func:`analysis.sweep.run_sweep`.
+        Folder written by :func:`ridecharge.analysis.sweep.run_sweep`.
 
     Returns
     -------

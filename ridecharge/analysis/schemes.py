@@ -81,7 +81,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.commands import (
+from ridecharge.analysis.commands import (
     UsageError,
     add_sweep_options,
     check_at_least,
@@ -94,8 +94,8 @@ from analysis.commands import (
     sweep_options,
     write_text_atomic,
 )
-from analysis.sweep import RunSpec, load_results, make_grid, run_sweep
-from analysis.table import TableConfig, mean_ci
+from ridecharge.analysis.sweep import RunSpec, load_results, make_grid, run_sweep
+from ridecharge.analysis.table import TableConfig, mean_ci
 
 __all__ = [
     "CYCLE_KINDS",
@@ -557,7 +557,7 @@ class SlotComparisonRun:
 
 
 def _flat_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
-    """Scalar metrics as :func:`analysis.sweep.simulate_run` stores them (None -> nan)."""
+    """Scalar metrics as :func:`ridecharge.analysis.sweep.simulate_run` stores them (None -> nan)."""
     out: dict[str, Any] = {}
     for key, value in summary.items():
         if isinstance(value, Mapping):
@@ -584,7 +584,7 @@ def comparison_grid(
     configs : sequence of TableConfig
         Day configurations (default :data:`DAY_CONFIGS`).
     base_seed : int
-        Entropy of the seeds (:func:`analysis.sweep.derive_seed`).
+        Entropy of the seeds (:func:`ridecharge.analysis.sweep.derive_seed`).
     fixed : mapping, optional
         Scenario overrides of every run (``{"end_minute": 480}``).
 
@@ -904,7 +904,7 @@ def summarize_days(results: pd.DataFrame, *, schemes: Sequence[Scheme] = SCHEMES
     Parameters
     ----------
     results : DataFrame
-        Rows of :func:`analysis.sweep.load_results` for :func:`day_grid`.
+        Rows of :func:`ridecharge.analysis.sweep.load_results` for :func:`day_grid`.
     schemes, configs : sequences
         Row order; the first scheme is the reference of the differences.
     confidence : float
@@ -1186,7 +1186,7 @@ def to_markdown(
         lines += [
             "## Off the paper's data: random slots with L_s of both signs",
             "",
-            "Random slots (`analysis.schemes.stress_instances`: 30 EVs, 6 rides, 6 charge "
+            "Random slots (`ridecharge.analysis.schemes.stress_instances`: 30 EVs, 6 rides, 6 charge "
             "requests, continuous costs, L_s ~ U(-2, 2)). With L_s < 0 the PUC deters the EV "
             "the RSP assigns at its station; the RSP moves it, the canonical PUC response (0 on "
             "unassigned pairs) drops the deterrent, the RSP moves back: Algorithm 1 cycles and "
@@ -1214,7 +1214,7 @@ def to_markdown(
             "## Jacobi cycles and the two interleaved Gauss–Seidel runs",
             "",
             "Undamped Jacobi splits into Gauss–Seidel with the PUC first from x(0) and "
-            "Gauss–Seidel with the RSP first from y(0) (`analysis.schemes.interleaving_check` "
+            "Gauss–Seidel with the RSP first from y(0) (`ridecharge.analysis.schemes.interleaving_check` "
             "verifies the identity on every Jacobi iterate). *artefact*: both runs converge and "
             "Jacobi cycles between points mixing their blocks; *inherited*: the Jacobi cycle is "
             "a Gauss–Seidel cycle, run twice as slowly.",
@@ -1350,7 +1350,7 @@ def _schemes_command(args: argparse.Namespace) -> int:
     notes = [
         f"Command: `{command}`.",
         "Days: " + "; ".join(c.label for c in DAY_CONFIGS) + f"; {args.seeds} seeds each "
-        "(replicates of `analysis.sweep.derive_seed`), the embedded synthetic demand day, "
+        "(replicates of `ridecharge.analysis.sweep.derive_seed`), the embedded synthetic demand day, "
         "paper parameters otherwise; scenario overrides: "
         + (json.dumps(overrides) if overrides else "none") + ".",
         "Schemes: " + "; ".join(f"{s.name} (method {s.method}, proximal {s.proximal:g}, "
@@ -1377,7 +1377,7 @@ def _schemes_command(args: argparse.Namespace) -> int:
 
 
 def main_schemes(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point: ``python -m analysis.schemes [options]``.
+    """Stand-alone entry point: ``python -m ridecharge.analysis.schemes [options]``.
 
     Parameters
     ----------

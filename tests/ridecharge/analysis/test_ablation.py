@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.ablation import (
+from ridecharge.analysis.ablation import (
     ABLATION_CASES,
     CASE_VARIANTS,
     SLOT_STAT_COLUMNS,
@@ -22,7 +22,7 @@ from analysis.ablation import (
     main_ablation,
     to_markdown,
 )
-from analysis.sweep import RunSpec
+from ridecharge.analysis.sweep import RunSpec
 from ridecharge.scenario import AUTHORS_CODE
 
 

@@ -13,9 +13,9 @@ result yet and writes each finished run to a results folder::
         corrupt/                   files found corrupt, moved aside
 
 :func:`load_results` returns the rows as one :class:`pandas.DataFrame`.
-Storage (checksums, index, quarantine) is in :mod:`analysis.sweep_store`,
+Storage (checksums, index, quarantine) is in :mod:`ridecharge.analysis.sweep_store`,
 the pool and Dask backends with their fault handling and clean shutdown in
-:mod:`analysis.sweep_workers`.
+:mod:`ridecharge.analysis.sweep_workers`.
 
 Design decisions
 ----------------
@@ -64,7 +64,7 @@ Design decisions
   that were in flight are re-run one at a time in a fresh one-worker pool.
   Runs already written are never touched. Workers die with the main process
   (SIGTERM, SIGINT or SIGKILL leave no orphan; see
-  :mod:`analysis.sweep_workers`).
+  :mod:`ridecharge.analysis.sweep_workers`).
 - **Dask backend** (optional extra ``ridecharge[dask]``): ``scheduler`` is the
   address of a running ``dask.distributed`` scheduler, or ``"local"`` for a
   :class:`distributed.LocalCluster` of ``workers`` single-threaded processes.
@@ -98,10 +98,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis import sweep_store as _store
-from analysis import sweep_workers as _workers
-from analysis.sweep_store import CorruptResultWarning, load_failures
-from analysis.sweep_workers import SchedulerError, SweepInputError, SweepInterrupted
+from ridecharge.analysis import sweep_store as _store
+from ridecharge.analysis import sweep_workers as _workers
+from ridecharge.analysis.sweep_store import CorruptResultWarning, load_failures
+from ridecharge.analysis.sweep_workers import SchedulerError, SweepInputError, SweepInterrupted
 from ridecharge.demand import SAMPLING_METHODS
 from ridecharge.inputs import check_window
 from ridecharge.scenario import CASES, WEATHERS, paper_scenario
@@ -748,7 +748,7 @@ def load_results(results_dir: str | Path, *, run_ids: Iterable[str] | None = Non
     Reads ``index.parquet`` for the runs whose files it still describes and
     the run files for the others (the files are the truth; the index is a
     cache). A corrupt run file is left out with a
-    :class:`~analysis.sweep_store.CorruptResultWarning`; a sweep over the
+    :class:`~ridecharge.analysis.sweep_store.CorruptResultWarning`; a sweep over the
     folder moves it aside and runs it again.
 
     Parameters

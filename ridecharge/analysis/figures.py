@@ -23,17 +23,17 @@ name                          paper
 ============================  =====================================================
 
 The module is the figures' API; two parts live beside it and are
-re-exported here: :mod:`analysis.averaging` (series and metrics averaged over
-seeds, with intervals) and :mod:`analysis.figure_plots` (the drawing).
+re-exported here: :mod:`ridecharge.analysis.averaging` (series and metrics averaged over
+seeds, with intervals) and :mod:`ridecharge.analysis.figure_plots` (the drawing).
 
 :func:`run_figures` turns the specs into one sweep (:func:`figure_grid`, run by
-:func:`analysis.sweep.run_sweep` with ``keep_series=True``, so a rerun resumes),
+:func:`ridecharge.analysis.sweep.run_sweep` with ``keep_series=True``, so a rerun resumes),
 averages the per-minute series of each configuration over its seeds
 (:func:`average_series`: mean and a 95 % band, Student-t interval of the mean
 by default), summarizes the metrics (:func:`summarize_runs`), draws each figure
 (:func:`draw_figure`, matplotlib :class:`~matplotlib.figure.Figure` on an Agg
 canvas, no ``pyplot`` state) and writes ``report.md`` / ``report.html``
-(:mod:`analysis.report`). :func:`add_figures_arguments` and
+(:mod:`ridecharge.analysis.report`). :func:`add_figures_arguments` and
 :func:`figures_command` are the ``ridecharge figures`` command.
 
 Decisions
@@ -75,8 +75,8 @@ import numpy as np
 import pandas as pd
 
 # The averaging over seeds and the drawing live in their own modules; their
-# public names are re-exported here (analysis.figures is the figures' API).
-from analysis.averaging import (
+# public names are re-exported here (ridecharge.analysis.figures is the figures' API).
+from ridecharge.analysis.averaging import (
     BANDS,
     SUMMARY_METRICS,
     AveragedSeries,
@@ -87,7 +87,7 @@ from analysis.averaging import (
     series_bounds,
     summarize_runs,
 )
-from analysis.commands import (
+from ridecharge.analysis.commands import (
     UsageError,
     add_sweep_options,
     check_sweep_options,
@@ -99,7 +99,7 @@ from analysis.commands import (
     run_main,
     sweep_options,
 )
-from analysis.figure_plots import (
+from ridecharge.analysis.figure_plots import (
     _WEATHER_NAMES,
     DAY_ROWS,
     INCENTIVE_SMOOTHING_MINUTES,
@@ -110,10 +110,17 @@ from analysis.figure_plots import (
     plot_versus_willingness,
     save_png,
 )
-from analysis.report import Report, ReportFigure, write_report
-from analysis.stats import few_seeds_as_messages
-from analysis.sweep import RunSpec, SweepReport, load_failures, load_results, make_grid, run_sweep
-from analysis.table import PUBLISHED_LABEL
+from ridecharge.analysis.report import Report, ReportFigure, write_report
+from ridecharge.analysis.stats import few_seeds_as_messages
+from ridecharge.analysis.sweep import (
+    RunSpec,
+    SweepReport,
+    load_failures,
+    load_results,
+    make_grid,
+    run_sweep,
+)
+from ridecharge.analysis.table import PUBLISHED_LABEL
 
 __all__ = [
     "BANDS",
@@ -178,7 +185,7 @@ class FigureConfig:
         Fleet size [EVs].
     overrides : tuple of (str, value) pairs
         Scenario overrides (``(("end_minute", 2880),)``), as in
-        :class:`analysis.sweep.RunSpec`.
+        :class:`ridecharge.analysis.sweep.RunSpec`.
     reference : bool
         Only in the table and as a reference line, not a panel column.
 
@@ -734,7 +741,7 @@ def run_figures(
         Results folder of the sweep (default ``OUT/results``); reusing it
         resumes.
     workers, scheduler
-        As in :func:`analysis.sweep.run_sweep`.
+        As in :func:`ridecharge.analysis.sweep.run_sweep`.
     base_seed : int
         Entropy of the per-run seeds.
     fixed : mapping, optional
@@ -752,8 +759,8 @@ def run_figures(
     figures : sequence of FigureSpec
         The catalogue (default :data:`FIGURES`).
     sweep_kwargs : mapping, optional
-        Further keywords of :func:`analysis.sweep.run_sweep` (``timeout``,
-        ``max_retries``, ``allow_empty``; see :func:`analysis.commands.sweep_options`).
+        Further keywords of :func:`ridecharge.analysis.sweep.run_sweep` (``timeout``,
+        ``max_retries``, ``allow_empty``; see :func:`ridecharge.analysis.commands.sweep_options`).
     command : str, optional
         Command line shown in the report (default: the equivalent
         ``ridecharge figures`` call).
@@ -849,7 +856,7 @@ def build_report(outputs: Sequence[FigureOutput], *, command: str, n_seeds: int,
                   confidence: float, band: str, demand: str | None, demand_date: str | None,
                   fixed: Mapping[str, Any], skipped: Sequence[str], n_failed: int,
                   results_dir: Path) -> Report:
-    """The report page of drawn figures (see :func:`analysis.report.write_report`).
+    """The report page of drawn figures (see :func:`ridecharge.analysis.report.write_report`).
 
     Parameters
     ----------
@@ -1017,7 +1024,7 @@ def _figures_command(args: argparse.Namespace) -> int:
 
 
 def main_figures(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point: ``python -m analysis.figures [options]``.
+    """Stand-alone entry point: ``python -m ridecharge.analysis.figures [options]``.
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Tests of analysis.sweep: grid, seeds, run ids, runner, crash tolerance, resume, storage."""
+"""Tests of ridecharge.analysis.sweep: grid, seeds, run ids, runner, crash tolerance, resume, storage."""
 
 from __future__ import annotations
 
@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import sweep
-from analysis.sweep import (
+from gnep.exceptions import InvalidInputError
+from ridecharge.analysis import sweep
+from ridecharge.analysis.sweep import (
     SPEC_COLUMNS,
     RunSpec,
     derive_seed,
@@ -25,9 +26,8 @@ from analysis.sweep import (
     make_grid,
     run_sweep,
 )
-from gnep.exceptions import InvalidInputError
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 
 # ------------------------------------------------------------------ toy run functions
@@ -250,8 +250,8 @@ def test_killed_sweep_resumes_to_the_full_set_once(tmp_path: Path) -> None:
     script = (
         "import sys\n"
         "from pathlib import Path\n"
-        "from analysis.sweep import run_sweep\n"
-        "from tests.analysis.test_sweep import toy_run, toy_specs\n"
+        "from ridecharge.analysis.sweep import run_sweep\n"
+        "from tests.ridecharge.analysis.test_sweep import toy_run, toy_specs\n"
         "if __name__ == '__main__':\n"
         f"    specs = toy_specs(Path({str(ctl)!r}), n=16, delay=0.15)\n"
         f"    run_sweep(specs, {str(results)!r}, workers=2, run_fn=toy_run, progress=False)\n"
@@ -424,8 +424,8 @@ def test_unpicklable_run_fn_is_rejected(tmp_path: Path) -> None:
 def test_unguarded_script_fails_fast_with_the_fix(tmp_path: Path) -> None:
     script = tmp_path / "unguarded.py"
     script.write_text(
-        "from analysis.sweep import run_sweep\n"
-        "from tests.analysis.test_sweep import toy_run, toy_specs\n"
+        "from ridecharge.analysis.sweep import run_sweep\n"
+        "from tests.ridecharge.analysis.test_sweep import toy_run, toy_specs\n"
         f"run_sweep(toy_specs(__import__('pathlib').Path({str(tmp_path)!r}), n=3),\n"
         f"          {str(tmp_path / 'r')!r}, workers=1, run_fn=toy_run, progress=False)\n"
     )

@@ -1,4 +1,4 @@
-"""Tests of analysis.report: Markdown and HTML rendering, validation, files."""
+"""Tests of ridecharge.analysis.report: Markdown and HTML rendering, validation, files."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from analysis.report import Report, ReportFigure, to_html, to_markdown, write_report
+from ridecharge.analysis.report import Report, ReportFigure, to_html, to_markdown, write_report
 
 
 def _report() -> Report:

@@ -1,7 +1,7 @@
 """Confidence intervals over Monte Carlo seeds: one Student-t helper for every table and figure.
 
-The tables (:mod:`analysis.table`), the figures (:mod:`analysis.figures`) and
-the demand calibration (:mod:`analysis.calibrate_demand`) all report a mean
+The tables (:mod:`ridecharge.analysis.table`), the figures (:mod:`ridecharge.analysis.figures`) and
+the demand calibration (:mod:`ridecharge.analysis.calibrate_demand`) all report a mean
 over independent seeds with the two-sided Student-t interval
 
 .. math::

@@ -3,7 +3,7 @@
 Every experiment command parses a similar set of options (seeds, fleet,
 demand, output and results folders, workers, Dask scheduler, confidence
 level, scenario overrides), checks them, builds its run specifications,
-runs :func:`analysis.sweep.run_sweep` and exits with 0 (all runs finished),
+runs :func:`ridecharge.analysis.sweep.run_sweep` and exits with 0 (all runs finished),
 1 (some runs failed) or 2 (bad input: a one-line message that names the
 option, on stderr). This module holds the pieces they share:
 
@@ -28,7 +28,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from analysis.sweep import RunSpec, SweepInputError, load_failures
+from ridecharge.analysis.sweep import RunSpec, SweepInputError, load_failures
 
 __all__ = [
     "CONFIDENCE_HELP",
@@ -141,7 +141,7 @@ def add_sweep_options(
     faults : bool, optional
         Add ``--timeout`` (per-run wall-time limit [s]), ``--max-retries``
         and ``--allow-empty`` after ``--retry-failed``; the command passes
-        them to :func:`analysis.sweep.run_sweep` with :func:`sweep_options`.
+        them to :func:`ridecharge.analysis.sweep.run_sweep` with :func:`sweep_options`.
     after : mapping of str to callable, optional
         The command's own options: ``{"--base-seed": add}`` calls
         ``add(parser)`` right after ``--base-seed`` is added, so that the
@@ -282,7 +282,7 @@ def check_sweep_options(args: argparse.Namespace, *,
 
 
 def sweep_options(args: argparse.Namespace) -> dict[str, Any]:
-    """Keyword arguments of :func:`analysis.sweep.run_sweep` from the ``faults`` options.
+    """Keyword arguments of :func:`ridecharge.analysis.sweep.run_sweep` from the ``faults`` options.
 
     Returns
     -------
@@ -422,7 +422,7 @@ def run_command(name: str, body: Callable[[argparse.Namespace], int],
     -------
     int
         ``body(args)``, or 2 on a :class:`UsageError` or an
-        :class:`analysis.sweep.SweepInputError` (a bad demand file, an
+        :class:`ridecharge.analysis.sweep.SweepInputError` (a bad demand file, an
         unreachable or malformed ``--scheduler``), printed as one line.
     """
     try:

@@ -2,9 +2,9 @@
 
 Each function returns a :class:`matplotlib.figure.Figure` on an Agg canvas
 (no ``pyplot`` state); :func:`save_png` writes one atomically. The inputs
-are :class:`analysis.averaging.AveragedSeries` (per-minute mean and band
-per configuration) and :func:`analysis.averaging.summarize_runs` tables.
-:mod:`analysis.figures`, which decides what each figure shows, re-exports
+are :class:`ridecharge.analysis.averaging.AveragedSeries` (per-minute mean and band
+per configuration) and :func:`ridecharge.analysis.averaging.summarize_runs` tables.
+:mod:`ridecharge.analysis.figures`, which decides what each figure shows, re-exports
 every name here.
 """
 
@@ -22,7 +22,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MultipleLocator
 
-from analysis.averaging import AveragedSeries
+from ridecharge.analysis.averaging import AveragedSeries
 
 # Private helpers of ridecharge.plots, reused so both modules draw the same clock axis.
 from ridecharge.plots import _clock_axis, station_labels

@@ -1,4 +1,4 @@
-"""Tests of analysis.commands: the shared options, checks and entry points of the commands."""
+"""Tests of ridecharge.analysis.commands: the shared options, checks and entry points of the commands."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from analysis.commands import (
+from ridecharge.analysis.commands import (
     UsageError,
     add_sweep_options,
     check_at_least,
@@ -26,8 +26,8 @@ from analysis.commands import (
     run_main,
     write_text_atomic,
 )
-from analysis.sweep import make_grid
-from analysis.sweep_store import CorruptResultWarning, failure_record
+from ridecharge.analysis.sweep import make_grid
+from ridecharge.analysis.sweep_store import CorruptResultWarning, failure_record
 
 
 def _parser(**kwargs: object) -> argparse.ArgumentParser:
@@ -231,7 +231,7 @@ def test_fault_options_reach_the_sweep(command: str, tmp_path, monkeypatch) -> N
 
     from ridecharge.cli import main
 
-    module = importlib.import_module(f"analysis.{command}")
+    module = importlib.import_module(f"ridecharge.analysis.{command}")
     seen: dict[str, object] = {}
 
     def fake_run_sweep(*args: object, **kwargs: object) -> None:

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.sweep import (
+from ridecharge.analysis.sweep import (
     CorruptResultWarning,
     RunSpec,
     SchedulerError,
@@ -36,7 +36,7 @@ from analysis.sweep import (
 from ridecharge.cli import main
 from ridecharge.demand import PAPER_ZONE_AREAS, Demand, load_tlc_parquet, save_demand_csv
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SHORT = ["--start", "06:00", "--end", "06:30"]
 ZONES = np.array(sorted(PAPER_ZONE_AREAS))
 
@@ -369,8 +369,8 @@ def test_killing_the_main_process_leaves_no_orphan(tmp_path: Path, sig: int) -> 
     pytest.importorskip("psutil")
     script = (
         "from pathlib import Path\n"
-        "from analysis.sweep import run_sweep\n"
-        "from tests.analysis.test_faults import fault_run, fault_specs\n"
+        "from ridecharge.analysis.sweep import run_sweep\n"
+        "from tests.ridecharge.analysis.test_faults import fault_run, fault_specs\n"
         "if __name__ == '__main__':\n"
         f"    specs = fault_specs(Path({str(tmp_path)!r}), 6, delay=20)\n"
         f"    run_sweep(specs, {str(tmp_path / 'r')!r}, workers=2, run_fn=fault_run,\n"

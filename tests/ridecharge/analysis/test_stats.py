@@ -1,4 +1,4 @@
-"""analysis.stats: the Student-t interval, its clipping to a physical range, the few-seeds warning.
+"""ridecharge.analysis.stats: the Student-t interval, its clipping to a physical range, the few-seeds warning.
 
 Ground truth: the t quantiles are hand values from a printed t table
 (t_{0.975, 2} = 4.303, t_{0.975, 4} = 2.776, t_{0.95, 3} = 2.353), not scipy.
@@ -16,8 +16,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from analysis.figures import average_series, metric_bounds, series_bounds, summarize_runs
-from analysis.stats import (
+from ridecharge.analysis.figures import average_series, metric_bounds, series_bounds, summarize_runs
+from ridecharge.analysis.stats import (
     MIN_SEEDS,
     FewSeedsWarning,
     clip_interval,
@@ -26,7 +26,7 @@ from analysis.stats import (
     t_half_width,
     warn_few_seeds,
 )
-from analysis.table import build_table
+from ridecharge.analysis.table import build_table
 
 
 def test_half_width_matches_the_printed_t_table() -> None:
@@ -151,7 +151,7 @@ def test_other_warnings_pass_through() -> None:
 
 def test_table_command_prints_the_few_seeds_message(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    from analysis.table import main_table
+    from ridecharge.analysis.table import main_table
 
     argv = ["--seeds", "2", "--fleet", "10", "--out", str(tmp_path / "t"), "--workers", "1",
             "--set", "end_minute=370", "--quiet"]

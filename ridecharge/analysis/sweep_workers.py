@@ -186,7 +186,7 @@ def mp_context(name: str | None, run_fn: RunFunction) -> Any:
     if name == "forkserver":
         target = getattr(run_fn, "func", run_fn)  # functools.partial
         module = getattr(target, "__module__", None)
-        preload = ["analysis.sweep"]
+        preload = ["ridecharge.analysis.sweep"]
         if module and module != "__main__":
             preload.append(module)
         ctx.set_forkserver_preload(preload)

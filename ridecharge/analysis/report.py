@@ -8,7 +8,7 @@ next to the images (atomically). The HTML comes from one
 :class:`string.Template` with every value escaped by :func:`html.escape`:
 no Markdown converter or templating package is needed.
 
-The figures themselves are drawn by :mod:`analysis.figures`; this module
+The figures themselves are drawn by :mod:`ridecharge.analysis.figures`; this module
 knows nothing about the simulation.
 """
 
@@ -22,7 +22,7 @@ from string import Template
 
 import pandas as pd
 
-from analysis.commands import write_text_atomic
+from ridecharge.analysis.commands import write_text_atomic
 
 __all__ = ["Report", "ReportFigure", "to_html", "to_markdown", "write_report"]
 

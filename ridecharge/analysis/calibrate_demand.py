@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m analysis.calibrate_demand [--case bau] [--seeds 20] [--end 1455]
+    python -m ridecharge.analysis.calibrate_demand [--case bau] [--seeds 20] [--end 1455]
         [--demand-seed 0 | --demand-from-seed] [--initial-soc uniform] [--workers 2]
 
 Runs :func:`ridecharge.simulate` on :func:`ridecharge.paper_scenario` for
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.stats import mean_ci
+from ridecharge.analysis.stats import mean_ci
 from ridecharge.scenario import CASES, INITIAL_SOC, WEATHERS, paper_scenario
 from ridecharge.simulation import simulate
 

@@ -7,11 +7,11 @@ the QoS of business as usual (BAU) and of a fossil-fuel fleet (in the text).
 This module
 
 - lists the 17 configurations (:data:`TABLE2_CONFIGS`) and turns them into
-  a sweep (:func:`table_grid`, run with :func:`analysis.sweep.run_sweep`);
+  a sweep (:func:`table_grid`, run with :func:`ridecharge.analysis.sweep.run_sweep`);
 - summarizes the runs as mean +- Student-t half-width per configuration
-  (:func:`analysis.stats.mean_ci`, re-exported here, and :func:`build_table`;
+  (:func:`ridecharge.analysis.stats.mean_ci`, re-exported here, and :func:`build_table`;
   the intervals' ends are clipped to [0, 100] %, and fewer than
-  :data:`analysis.stats.MIN_SEEDS` seeds warn), next to the published values
+  :data:`ridecharge.analysis.stats.MIN_SEEDS` seeds warn), next to the published values
   (:data:`PUBLISHED`), in Markdown and CSV (:func:`to_markdown`,
   :func:`to_csv`) and as a figure (:func:`plot_table`);
 - provides the ``ridecharge table`` command (:func:`add_table_arguments`,
@@ -40,7 +40,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from analysis.commands import (
+from ridecharge.analysis.commands import (
     UsageError,
     add_sweep_options,
     check_sweep_options,
@@ -55,8 +55,8 @@ from analysis.commands import (
     sweep_options,
     write_text_atomic,
 )
-from analysis.stats import MeanCI, few_seeds_as_messages, mean_ci, warn_few_seeds
-from analysis.sweep import RunSpec, load_results, make_grid, run_sweep
+from ridecharge.analysis.stats import MeanCI, few_seeds_as_messages, mean_ci, warn_few_seeds
+from ridecharge.analysis.sweep import RunSpec, load_results, make_grid, run_sweep
 
 __all__ = [
     "PERCENT_RANGE",
@@ -180,14 +180,14 @@ def table_grid(
         Replicates per configuration (paper: 100).
     base_seed : int
         Entropy of the per-run seeds (common random numbers across
-        configurations; see :func:`analysis.sweep.derive_seed`).
+        configurations; see :func:`ridecharge.analysis.sweep.derive_seed`).
     fleet_size : int
         Number of EVs (paper: 100).
     fixed : mapping, optional
         Scenario overrides applied to every run (``{"end_minute": 720}``).
     demand, demand_date : str, optional
         Demand file (CSV, or TLC parquet with its day 0) instead of the
-        embedded synthetic day (see :class:`analysis.sweep.RunSpec`).
+        embedded synthetic day (see :class:`ridecharge.analysis.sweep.RunSpec`).
     configs : sequence of TableConfig
         Rows (default the 17 of the paper).
 
@@ -227,7 +227,7 @@ def build_table(
     Parameters
     ----------
     results : DataFrame
-        Rows of :func:`analysis.sweep.load_results` (columns ``case``,
+        Rows of :func:`ridecharge.analysis.sweep.load_results` (columns ``case``,
         ``weather``, ``willingness``, ``qos``, ``pl_total``), one sweep: runs
         of one configuration that differ in fleet size or overrides would be
         pooled.
@@ -253,8 +253,8 @@ def build_table(
 
     Warns
     -----
-    analysis.stats.FewSeedsWarning
-        If a configuration has fewer than :data:`analysis.stats.MIN_SEEDS` runs.
+    ridecharge.analysis.stats.FewSeedsWarning
+        If a configuration has fewer than :data:`ridecharge.analysis.stats.MIN_SEEDS` runs.
     """
     need = {"case", "weather", "willingness", "qos", "pl_total"}
     missing = sorted(need - set(results.columns))
@@ -523,7 +523,7 @@ def _table_command(args: argparse.Namespace) -> int:
 
 
 def main_table(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point: ``python -m analysis.table [options]``.
+    """Stand-alone entry point: ``python -m ridecharge.analysis.table [options]``.
 
     Parameters
     ----------

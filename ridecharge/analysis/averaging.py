@@ -1,9 +1,9 @@
 """Per-minute series and run metrics averaged over seeds, with their confidence intervals.
 
-Used by the figures (:mod:`analysis.figures`, which re-exports every name
+Used by the figures (:mod:`ridecharge.analysis.figures`, which re-exports every name
 here): :func:`average_series` averages the per-minute series of the runs of
 one configuration (mean and a band per minute: the Student-t interval of
-:mod:`analysis.stats`, clipped to the column's physical range from
+:mod:`ridecharge.analysis.stats`, clipped to the column's physical range from
 :func:`series_bounds`, or a quantile range); :func:`summarize_runs` gives
 the mean and interval of each run metric per configuration
 (:func:`metric_bounds`); :func:`load_series` reads the stored series of a
@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.stats import clip_interval, mean_ci, t_half_width, warn_few_seeds
-from analysis.table import PERCENT_RANGE
+from ridecharge.analysis.stats import clip_interval, mean_ci, t_half_width, warn_few_seeds
+from ridecharge.analysis.table import PERCENT_RANGE
 
 __all__ = [
     "BANDS",
@@ -137,7 +137,7 @@ def average_series(
     Non-finite values (e.g. the mean incentive of a minute without
     assignments) are left out cell by cell. With ``band="ci"`` the band is
     ``mean -+ t_{(1+c)/2, n-1} s / sqrt(n)`` (the Student-t interval of
-    :func:`analysis.stats.mean_ci`, per minute); with ``"quantile"`` it is
+    :func:`ridecharge.analysis.stats.mean_ci`, per minute); with ``"quantile"`` it is
     the ``(1-c)/2`` and ``(1+c)/2`` quantiles of the runs. Bands of the
     columns named in ``bounds`` are clipped to their physical range
     (:func:`series_bounds`).
@@ -170,8 +170,8 @@ def average_series(
 
     Warns
     -----
-    analysis.stats.FewSeedsWarning
-        With ``band="ci"`` and fewer than :data:`analysis.stats.MIN_SEEDS` runs.
+    ridecharge.analysis.stats.FewSeedsWarning
+        With ``band="ci"`` and fewer than :data:`ridecharge.analysis.stats.MIN_SEEDS` runs.
 
     Examples
     --------
@@ -335,7 +335,7 @@ def summarize_runs(
     Parameters
     ----------
     results : DataFrame
-        :func:`analysis.sweep.load_results` rows (``run_id`` and the metrics;
+        :func:`ridecharge.analysis.sweep.load_results` rows (``run_id`` and the metrics;
         ``n_evs`` gives the range of the SOC-band counts).
     groups : mapping
         Configuration label -> run ids (order kept).
@@ -359,8 +359,8 @@ def summarize_runs(
 
     Warns
     -----
-    analysis.stats.FewSeedsWarning
-        If a configuration has fewer than :data:`analysis.stats.MIN_SEEDS` runs.
+    ridecharge.analysis.stats.FewSeedsWarning
+        If a configuration has fewer than :data:`ridecharge.analysis.stats.MIN_SEEDS` runs.
     """
     by_id = results.set_index("run_id") if len(results) else pd.DataFrame()
     rows = []

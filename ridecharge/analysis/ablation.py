@@ -14,7 +14,7 @@ seeds, and BAU with the switches that can change it
 number), and tabulates per case and variant
 
 - QoS and PL (paper definition) with Student-t confidence intervals
-  (:func:`analysis.table.mean_ci`) and the paired difference to the paper's
+  (:func:`ridecharge.analysis.table.mean_ci`) and the paired difference to the paper's
   preset (common random numbers: replicate ``r`` of every variant sees the
   same seed, so the paired differences are much tighter than the levels);
 - per-slot certificate statistics of the dispatched points: the share of
@@ -25,7 +25,7 @@ number), and tabulates per case and variant
   whose last pass did not repeat the iterate), and the mean NI gap of the
   paper's game.
 
-Runs go through :func:`analysis.sweep.run_sweep` (resumable results folder,
+Runs go through :func:`ridecharge.analysis.sweep.run_sweep` (resumable results folder,
 process pool) with :func:`ablation_run` as the run function.
 """
 
@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.commands import (
+from ridecharge.analysis.commands import (
     UsageError,
     add_sweep_options,
     check_sweep_options,
@@ -53,8 +53,8 @@ from analysis.commands import (
     run_main,
     sweep_options,
 )
-from analysis.sweep import RunSpec, load_results, make_grid, run_sweep
-from analysis.table import mean_ci
+from ridecharge.analysis.sweep import RunSpec, load_results, make_grid, run_sweep
+from ridecharge.analysis.table import mean_ci
 from ridecharge.scenario import AUTHORS_CODE
 
 __all__ = [
@@ -159,10 +159,10 @@ def ablation_run(spec: RunSpec) -> dict[str, Any]:
     -------
     dict
         The flattened :meth:`~ridecharge.simulation.SimulationResult.summary`
-        (as :func:`analysis.sweep.simulate_run`) and the
+        (as :func:`ridecharge.analysis.sweep.simulate_run`) and the
         :data:`SLOT_STAT_COLUMNS`.
     """
-    from analysis.sweep import _flatten
+    from ridecharge.analysis.sweep import _flatten
     from ridecharge.simulation import simulate
 
     stats = SlotStats()
@@ -245,7 +245,7 @@ def build_ablation(
     Parameters
     ----------
     results : DataFrame
-        Rows of :func:`ablation_run` (e.g. :func:`analysis.sweep.load_results`).
+        Rows of :func:`ablation_run` (e.g. :func:`ridecharge.analysis.sweep.load_results`).
     confidence : float
         Level of the Student-t intervals.
     variants, fixed : mapping, optional
@@ -395,7 +395,7 @@ def _ablation_command(args: argparse.Namespace) -> int:
 
 
 def main_ablation(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point: ``python -m analysis.ablation [options]``."""
+    """Stand-alone entry point: ``python -m ridecharge.analysis.ablation [options]``."""
     return run_main(argv, add_arguments=add_ablation_arguments, command=ablation_command,
                     prog="ridecharge ablation",
                     description="Switch the authors' implementation choices on one at a time.")

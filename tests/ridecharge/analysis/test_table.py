@@ -1,4 +1,4 @@
-"""Tests of analysis.table: CI math, the 17 configurations, published values, outputs, command."""
+"""Tests of ridecharge.analysis.table: CI math, the 17 configurations, published values, outputs, command."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy import stats
 
-from analysis.stats import FewSeedsWarning
-from analysis.sweep import derive_seed
-from analysis.table import (
+from ridecharge.analysis.stats import FewSeedsWarning
+from ridecharge.analysis.sweep import derive_seed
+from ridecharge.analysis.table import (
     PUBLISHED,
     PUBLISHED_LABEL,
     TABLE2_CONFIGS,

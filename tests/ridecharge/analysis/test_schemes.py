@@ -1,4 +1,4 @@
-"""Tests of analysis.schemes: scheme comparison, interleaving check, tables, command."""
+"""Tests of ridecharge.analysis.schemes: scheme comparison, interleaving check, tables, command."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from analysis.schemes import (
+from ridecharge.analysis.schemes import (
     REFERENCE,
     SCHEMES,
     Scheme,

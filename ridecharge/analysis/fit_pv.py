@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m analysis.fit_pv PATH/TO/PV_norm.csv [--table]
+    python -m ridecharge.analysis.fit_pv PATH/TO/PV_norm.csv [--table]
 
 ``PV_norm.csv`` is the authors' file of normalized per-minute PV output
 (1440 rows; columns ``Sunny``, ``Cloud am``, ``Cloud pm``, each peaking at

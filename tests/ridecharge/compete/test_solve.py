@@ -1,0 +1,113 @@
+"""solve_compete_slot: dispatch, Jacobi's fallback, certificates, K = 1."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ridecharge.compete import (
+    CompeteInstance,
+    joint_violation,
+    random_compete_instance,
+    solve_compete_slot,
+)
+from ridecharge.compete.algorithm import _iterate
+from ridecharge.slot import random_slot_instance, solve_slot
+
+
+def _random(seed: int) -> CompeteInstance:
+    rng = np.random.default_rng(seed)
+    return random_compete_instance(
+        rng, n_operators=int(rng.integers(2, 4)), n_evs=int(rng.integers(2, 8)),
+        n_rides=int(rng.integers(0, 4)), n_charges=int(rng.integers(1, 5)),
+        n_stations=int(rng.integers(1, 3)), charge_density=0.7, ride_density=0.5,
+        loss_range=(-3.0, 1.0))
+
+
+def _conflicts(n: int) -> list[CompeteInstance]:
+    """The first ``n`` instances of the seed sequence on which Jacobi conflicts."""
+    found = []
+    for seed in range(5000):
+        inst = _random(seed)
+        if _iterate(inst, "jacobi", 50, 1e-9, True, None).status == "conflict":
+            found.append(inst)
+            if len(found) == n:
+                break
+    return found
+
+
+def _charges(res: object, inst: CompeteInstance) -> list[np.ndarray]:
+    return [r.charge_ev for r in res.operators]  # type: ignore[attr-defined]
+
+
+def test_jacobi_conflict_falls_back_to_gauss_seidel() -> None:
+    cases = _conflicts(3)
+    assert len(cases) == 3  # the seed sequence has conflicts (about 1 in 150)
+    for inst in cases:
+        res = solve_compete_slot(inst, method="jacobi")
+        assert res.fallback and res.scheme == "gauss-seidel"
+        assert res.statuses["jacobi"] == "conflict"
+        assert joint_violation(inst, _charges(res, inst)) == (0, 0)
+        gs = _iterate(inst, "gauss-seidel", 50, 1e-9, True, None)
+        for r, x, _op in zip(res.operators, gs.request_evs, inst.operators, strict=True):
+            assert np.array_equal(np.concatenate([r.ride_ev, r.charge_ev]), x)
+        assert "conflicted" in res.message
+
+
+@settings(max_examples=40)
+@given(st.integers(0, 10**6), st.sampled_from(["gauss-seidel", "jacobi"]))
+def test_dispatched_point_never_violates_capacity(seed: int, method: str) -> None:
+    inst = _random(seed)
+    res = solve_compete_slot(inst, method=method, certificate="fast")
+    charges = _charges(res, inst)
+    assert joint_violation(inst, charges) == (0, 0)
+    used = np.zeros(inst.n_stations)
+    for ce in charges:
+        used += np.bincount(inst.charge_station[ce >= 0], minlength=inst.n_stations)
+    assert (used <= inst.free_chargers).all()
+    assert np.array_equal(used, res.capacity_used)
+    assert (res.prices >= -1e-9).all()
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 10**6))
+def test_one_operator_slot_results_are_solve_slots(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    inst = random_slot_instance(rng, n_evs=int(rng.integers(1, 30)),
+                                n_rides=int(rng.integers(0, 6)),
+                                n_charges=int(rng.integers(0, 6)), loss_range=(-2.0, 2.0))
+    ref = solve_slot(inst)
+    res = solve_compete_slot(CompeteInstance((inst,)), compare=False)
+    got = res.operators[0]
+    for name in ("ride_ev", "charge_ev", "x", "y"):
+        assert np.array_equal(getattr(got, name), getattr(ref, name))
+    for name in ("ride_incentive", "charge_incentive"):
+        assert np.array_equal(getattr(got, name), getattr(ref, name), equal_nan=True)
+    for name in ("status", "nit", "cycle_length", "ni_gap", "ni_gains", "certified", "message"):
+        assert getattr(got, name) == getattr(ref, name)
+    # the full verification agrees with the slot's own certificate on a converged slot
+    if ref.status == "converged":
+        assert res.verdict == "equilibrium"
+
+
+def test_certificate_fields() -> None:
+    inst = _random(3)
+    res = solve_compete_slot(inst)
+    assert res.verdict in ("equilibrium", "not an equilibrium", "inconclusive")
+    assert res.variational == "not applicable"
+    assert res.variational_operators in ("yes", "no", "inconclusive", "not applicable")
+    assert res.prices.shape == (inst.n_operators, inst.n_stations)
+    assert np.allclose(res.price_requests * res.big_m + res.price_net, res.prices)
+    assert res.ve_value <= res.potential + 1e-9
+    none = solve_compete_slot(inst, certificate="none")
+    assert not none.certified and none.verdict is None
+
+
+def test_bad_options() -> None:
+    inst = _random(0)
+    with pytest.raises(ValueError, match="method"):
+        solve_compete_slot(inst, method="newton")
+    with pytest.raises(ValueError, match="certificate"):
+        solve_compete_slot(inst, certificate="merit")

@@ -188,3 +188,38 @@ def test_gauss_seidel_never_violates_capacity(seed: int, method: str) -> None:
     else:  # Jacobi's last point is feasible unless it reports the conflict
         assert (joint_violation(inst, _charges(inst, run.request_evs)) != (0, 0)) == (
             run.status == "conflict")
+
+
+@settings(max_examples=40)
+@given(st.integers(0, 10**6))
+def test_puc_responds_to_all_operators_pairs_together(seed: int) -> None:
+    from ridecharge.assignment import assignment_matrix
+    from ridecharge.compete import combined_puc_response
+    from ridecharge.incentives import puc_best_response
+
+    inst = _random(seed, loss_range=(-3.0, 3.0), free=None)
+    run = _iterate(inst, "gauss-seidel", 1, 1e-9, True, None)
+    charges = _charges(inst, run.request_evs)
+    got = combined_puc_response(inst, charges)
+    # the single-utility response on the operators' EVs stacked as one fleet
+    stacked = np.vstack([assignment_matrix(ce, op.n_evs)
+                         for ce, op in zip(charges, inst.operators, strict=True)])
+    first = inst.operators[0]
+    ref = puc_best_response(stacked, inst.charge_station, first.loss_target, first.rho_min,
+                            first.rho_max, *first.charge_bounds)
+    assert np.allclose(np.vstack(got), ref, rtol=0, atol=1e-12)
+
+
+def test_puc_shares_a_station_total_between_operators() -> None:
+    from ridecharge.compete import combined_puc_response
+
+    def op() -> SlotInstance:
+        return SlotInstance(
+            ride_cost=np.zeros((1, 0)), charge_cost=np.zeros((1, 2)),
+            ride_feasible=np.zeros((1, 0), bool), charge_feasible=np.ones((1, 2), bool),
+            ride_fixed_incentive=np.zeros((1, 0)), charge_station=np.array([0, 0]),
+            loss_target=np.array([3.0]), rho_min=np.array([-10.0]), rho_max=np.array([10.0]))
+    inst = CompeteInstance((op(), op()))
+    y = combined_puc_response(inst, [np.array([0, -1]), np.array([-1, 0])])
+    # by hand: k_s = 2 pairs, rho* = clip(3, max(-10, -2), min(10, 2)) = 2, one each
+    assert y[0][0, 0] == 1.0 and y[1][0, 1] == 1.0

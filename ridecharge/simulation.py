@@ -8,16 +8,23 @@ the package attribute and ``ridecharge.simulate(...)`` stopped working.)
 :func:`simulate` runs a :class:`Simulation` over the scenario's window and
 returns a :class:`SimulationResult` (per-minute series, per-slot equilibrium
 summary, one row per ride request, :class:`~ridecharge.metrics.Metrics`).
-Each minute (:meth:`Simulation.step`):
+Each minute (:meth:`Simulation.step`) is the composition of public phases,
+which an external coordinator (several fleets sharing the stations, one
+slot game per minute for all of them) may call itself:
 
-1. advance the fleet one minute (:meth:`ridecharge.fleet.Fleet.advance`:
-   movement, energy, charging progress, arrivals, drop-offs);
-2. start grid charging where it applies (BAU low SOC; night option);
-3. the PUC issues charge requests from the PV surplus (case 1/2);
-4. build a :class:`ridecharge.slot.SlotInstance` from the minute's
-   candidate EVs, ride and charge requests and call
+1. :meth:`~Simulation.begin_minute`: advance the fleet one minute
+   (:meth:`ridecharge.fleet.Fleet.advance`: movement, energy, charging
+   progress, arrivals, drop-offs), start grid charging where it applies
+   (BAU low SOC; night option), collect the minute's rides;
+2. :meth:`~Simulation.station_counts` and :meth:`~Simulation.charge_requests`:
+   the PUC issues charge requests from the PV surplus (case 1/2);
+3. :meth:`~Simulation.build_slot`: a :class:`ridecharge.slot.SlotInstance`
+   from the minute's candidate EVs, ride and charge requests
+   (:mod:`ridecharge.slot_builder`), and :meth:`~Simulation.solve_slot`:
    :func:`ridecharge.slot.solve_slot` (never a solver directly);
-5. dispatch the assignment (with the compliance option) and record.
+4. :meth:`~Simulation.finish_slot`: record the slot, dispatch the assignment
+   (with the compliance option), update the ride outcomes;
+5. :meth:`~Simulation.end_minute`: record the minute, advance the clock.
 
 Model decisions (fixed by the integrator; SPEC "The case study"):
 
@@ -98,41 +105,49 @@ DataFrame once at the end (see ``benchmarks/bench_day.py``). The slot's
 candidate EVs (those with a feasible pair) are found from per-area minima
 before any (EV, request) array is built, and slots of 100 000 entries or
 more are reduced exactly (``reduce_slots``; ``benchmarks/bench_scale.py``).
+
+Modules: the slot's feasibility rules and arrays are in
+:mod:`ridecharge.slot_builder`, the inputs' checks in
+:mod:`ridecharge.simulation_inputs`, the records passed between the phases
+in :mod:`ridecharge.simulation_phases`, the result in
+:mod:`ridecharge.simulation_result` (public names re-exported here).
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from gnep.exceptions import InvalidInputError
-from ridecharge.fleet import (
-    CHARGING,
-    IDLE,
-    RIDING,
-    TO_PICKUP,
-    AdvanceReport,
-    Fleet,
-    path_membership,
-    sharing_pickup,
-)
-from ridecharge.metrics import Metrics, Recorder, SlotRecorder, compute_metrics
-from ridecharge.network import Network, paper_network
+from ridecharge.fleet import CHARGING, IDLE, AdvanceReport, Fleet
+from ridecharge.metrics import Recorder, SlotRecorder, compute_metrics
+from ridecharge.network import Network
 from ridecharge.scenario import Scenario
+from ridecharge.simulation_inputs import build_network, pv_per_minute, window_rides
+from ridecharge.simulation_phases import MinuteState, SlotDraft, check_slot_result
+from ridecharge.simulation_result import RIDE_COLUMNS, SimulationResult
+from ridecharge.slot_builder import (
+    SlotTables,
+    candidate_pool,
+    slot_arrays,
+    slot_tables,
+    usable_candidates,
+)
 
-__all__ = ["RIDE_COLUMNS", "Simulation", "SimulationResult", "simulate"]
-
-#: Columns of the per-ride table.
-RIDE_COLUMNS: tuple[str, ...] = (
-    "ride", "minute", "origin", "destination", "willing", "bid", "served", "ev",
-    "assigned_minute", "incentive", "shared", "declines",
-)  # fmt: skip
+__all__ = [
+    "REDUCE_MIN_ENTRIES",
+    "RIDE_COLUMNS",
+    "MinuteState",
+    "Simulation",
+    "SimulationResult",
+    "SlotDraft",
+    "SlotTables",
+    "simulate",
+]
 
 _EPS = 1e-9
 _N_STREAMS = 8
@@ -143,54 +158,6 @@ REDUCE_MODES: tuple[str, ...] = ("auto", "always", "never")
 _NO_RIDES = np.zeros(0, dtype=np.int64)
 
 
-@dataclass(frozen=True)
-class SimulationResult:
-    """Outputs of one simulated run.
-
-    Attributes
-    ----------
-    scenario : Scenario
-        The scenario that was run.
-    series : DataFrame
-        One row per minute; columns :data:`ridecharge.metrics.SERIES_COLUMNS`
-        then ``pv_kw_<label>``, ``draw_kw_<label>`` per station.
-    slots : DataFrame
-        One row per solved slot; columns :data:`ridecharge.metrics.SLOT_COLUMNS`.
-    rides : DataFrame
-        One row per ride request; columns :data:`RIDE_COLUMNS` (``ev`` is -1
-        and ``assigned_minute`` -1 for missed rides; ``shared`` marks a rider
-        picked up by an EV already carrying riders).
-    metrics : Metrics
-        QoS, PL, energies, final SOC bands, slot statistics.
-    request_counts : dict
-        Ride requests ``read`` (in the demand given), ``in_window`` (inside
-        ``[start_minute, end_minute)``) and ``simulated`` (in the minutes
-        simulated so far).
-    """
-
-    scenario: Scenario
-    series: pd.DataFrame
-    slots: pd.DataFrame
-    rides: pd.DataFrame
-    metrics: Metrics
-    request_counts: dict[str, int] = field(default_factory=dict)
-
-    def summary(self) -> dict[str, Any]:
-        """JSON-able summary: the scenario's headline settings and the metrics."""
-        s = self.scenario
-        head = {
-            "case": s.case,
-            "weather": s.weather_label,
-            "willingness": s.willingness,
-            "seed": s.seed,
-            "n_evs": s.fleet.n_evs,
-            "start_minute": s.start_minute,
-            "end_minute": s.end_minute,
-            "fast_charging": s.charging.fast_charging,
-        }
-        return {**head, "requests": dict(self.request_counts), **self.metrics.to_dict()}
-
-
 def _finite_mean(values: np.ndarray) -> float:
     """Mean of the finite entries (nan if none)."""
     total = float(np.add.reduce(values))
@@ -198,48 +165,6 @@ def _finite_mean(values: np.ndarray) -> float:
         return total / values.size
     finite = values[np.isfinite(values)]
     return float(np.add.reduce(finite)) / finite.size if finite.size else math.nan
-
-
-def _build_network(scenario: Scenario) -> Network:
-    if scenario.network_edges is None:
-        return paper_network(edge_minutes=float(scenario.edge_minutes))
-    return Network(scenario.n_areas, scenario.network_edges, float(scenario.edge_minutes))
-
-
-def _pv_per_minute(pv: np.ndarray, minutes: np.ndarray) -> np.ndarray:
-    pv = np.asarray(pv, dtype=float)
-    if pv.ndim != 1:
-        raise InvalidInputError(f"pv must be 1-D (per-minute profile), got shape {pv.shape}.")
-    if not np.all(np.isfinite(pv)) or pv.min(initial=0.0) < 0 or pv.max(initial=0.0) > 1:
-        raise InvalidInputError(
-            "pv must be a normalized profile with finite values in [0, 1]; scale it by its peak.")
-    if pv.size == 1440:
-        return pv[minutes % 1440]
-    if pv.size >= minutes[-1] + 1:
-        return pv[minutes]
-    raise InvalidInputError(
-        f"pv has {pv.size} values: pass 1440 (one day, repeated) or at least "
-        f"end_minute = {minutes[-1] + 1} (absolute minutes).")
-
-
-def _check_window(minute: np.ndarray, keep: np.ndarray, sc: Scenario) -> None:
-    """No request in the window is an error; requests outside it a warning with counts."""
-    n = minute.size
-    inside = int(np.count_nonzero(keep))
-    if n == 0 or inside == n:
-        return
-    before = int(np.count_nonzero(minute < sc.start_minute))
-    after = n - inside - before
-    where = (f"requests span absolute minutes {int(minute.min())}..{int(minute.max())}, the "
-             f"window is [{sc.start_minute}, {sc.end_minute})")
-    if inside == 0:
-        raise InvalidInputError(
-            f"demand: none of the {n} requests falls in the simulated window ({where}). If the "
-            "file counts minutes from another time than 00:00 of day 0, declare it "
-            "(--minute-origin HH:MM, or a minute_origin column), or move the window.")
-    warnings.warn(
-        f"demand: {n - inside} of {n} requests fall outside the simulated window and are "
-        f"not simulated ({before} before, {after} after; {where}).", stacklevel=3)
 
 
 class Simulation:
@@ -268,21 +193,25 @@ class Simulation:
         instances for analysis; its return value is ignored). Instances are
         immutable and may be kept.
     reduce_slots : {"auto", "always", "never"}, default "auto"
-        Exact reduction of large slots (:meth:`_reduce_slot`: copies of an
-        idle EV beyond the requests they could serve, and charge requests
-        beyond the EVs that could take them, leave the slot game). ``"auto"``
-        applies it from :data:`REDUCE_MIN_ENTRIES` (EV, request) entries on,
-        so the paper's slots (100 EVs, at most ~1 600 entries in a day) are
-        never reduced and their outputs are unchanged; at city scale it makes
-        the slot arrays small. Same served counts, values and certificates;
-        on ties another EV of the same class may be dispatched. The ``slots``
-        table then records the reduced game's size (``n_evs``,
-        ``n_charges``); the series keeps the issued charge requests.
+        Exact reduction of large slots (:func:`ridecharge.slot_builder.reduce_slot`:
+        copies of an idle EV beyond the requests they could serve, and charge
+        requests beyond the EVs that could take them, leave the slot game).
+        ``"auto"`` applies it from :data:`REDUCE_MIN_ENTRIES` (EV, request)
+        entries on, so the paper's slots (100 EVs, at most ~1 600 entries in
+        a day) are never reduced and their outputs are unchanged; at city
+        scale it makes the slot arrays small. Same served counts, values and
+        certificates; on ties another EV of the same class may be
+        dispatched. The ``slots`` table then records the reduced game's size
+        (``n_evs``, ``n_charges``); the series keeps the issued charge
+        requests.
 
     Attributes
     ----------
     fleet : Fleet
         EV state arrays (inspect them between :meth:`step` calls).
+    tables : SlotTables
+        The feasibility lookup tables of the slot game
+        (:func:`ridecharge.slot_builder.slot_tables`).
     last_advance : AdvanceReport or None
         What the fleet's advance did in the last simulated minute.
     ride_minute, ride_origin, ride_dest, ride_bid, ride_willing : ndarray
@@ -290,6 +219,10 @@ class Simulation:
     served, ride_ev, assignments, declines : ndarray
         Ride outcomes so far (``assignments`` counts accepted assignments
         and is at most 1).
+    ride_bounds, charge_bounds : tuple of float
+        Bounds of the ride and charge incentives of the slot game [-].
+    station_area : ndarray of int, shape (S,)
+        Area of each station.
     recorder, slot_recorder : Recorder, SlotRecorder
         Per-minute and per-slot records.
 
@@ -304,6 +237,40 @@ class Simulation:
     area, origin and destination; path membership for ride-sharing), fine
     for city-scale graphs of up to a few hundred areas.
 
+    **Phases of a minute.** :meth:`step` is the composition of
+    :meth:`begin_minute`, :meth:`station_counts`, :meth:`charge_requests`,
+    :meth:`build_slot`, :meth:`solve_slot`, :meth:`finish_slot` and
+    :meth:`end_minute` (its source is the reference),
+    and these phases are public so that a coordinator can run several
+    simulations in lockstep (K operators sharing the stations' chargers)
+    and solve one joint game per minute. The phases must come in this
+    order, once per minute; :meth:`station_counts`,
+    :meth:`charge_requests`, :meth:`pv_reference`, :meth:`loss_target`
+    and :meth:`charge_incentive_bounds` are queries (no state changes)
+    about the minute in progress. Each simulation keeps its own random
+    streams, so every fleet's draws are those of its own run. A
+    coordinator that passes the *combined* station counts and solves a
+    joint game itself::
+
+        sims = [Simulation(scenario_k, demand=demand_k) for ...]
+        while not sims[0].done:
+            states = [s.begin_minute() for s in sims]
+            counts = [s.station_counts() for s in sims]
+            committed = sum(c for c, _ in counts)
+            v_ch = sum(v for _, v in counts)
+            req = sims[0].charge_requests(committed)   # one PUC for all fleets
+            drafts = [s.build_slot(st, req, v_ch, reduce=False)
+                      for s, st in zip(sims, states)]
+            results = solve_jointly(drafts)   # one SlotResult per draft.instance
+            for s, st, d, res in zip(sims, states, drafts, results):
+                s.finish_slot(st, d, res)
+                s.end_minute(st)
+
+    :meth:`finish_slot` accepts any :class:`~ridecharge.slot.SlotResult`
+    for ``draft.instance`` (``ride_ev``, ``charge_ev`` are instance rows or
+    -1, incentives per request, status and certificates as recorded in
+    ``slots``).
+
     Examples
     --------
     >>> from ridecharge.scenario import paper_scenario
@@ -311,6 +278,17 @@ class Simulation:
     >>> while not sim.done:
     ...     sim.step()
     >>> result = sim.result()
+
+    The same minutes through the phases:
+
+    >>> sim = Simulation(paper_scenario("case1", start_minute=600, end_minute=602))
+    >>> state = sim.begin_minute()
+    >>> committed, v_ch = sim.station_counts()
+    >>> draft = sim.build_slot(state, sim.charge_requests(committed), v_ch)
+    >>> sim.finish_slot(state, draft, sim.solve_slot(draft) if draft else None)
+    >>> sim.end_minute(state)
+    >>> sim.minute
+    601
     """
 
     def __init__(self, scenario: Scenario, *, demand: Any = None, pv: np.ndarray | None = None,
@@ -324,14 +302,13 @@ class Simulation:
                 f"reduce_slots: unknown {reduce_slots!r}; valid: {', '.join(REDUCE_MODES)}")
         self._reduce = reduce_slots
         self.on_slot = on_slot
-        self.network = network if network is not None else _build_network(sc)
+        self.network = network if network is not None else build_network(sc)
         net = self.network
         if any(a >= net.n_areas for a in sc.stations.areas):
             raise InvalidInputError(
                 f"Scenario.stations.areas = {sc.stations.areas} refer to areas outside the "
                 f"network (n_areas = {net.n_areas}).")
         self._hops = np.asarray(net.hops)
-        self._on_path = path_membership(net) if sc.ride_sharing else None
         streams = [np.random.default_rng(s)
                    for s in np.random.SeedSequence(sc.seed).spawn(_N_STREAMS)]
         (rng_demand, rng_bids, rng_willing, rng_soc, rng_gates, rng_bounds,
@@ -343,33 +320,12 @@ class Simulation:
             from ridecharge.pv import paper_profile
 
             pv = paper_profile(sc.weather)
-        self.pv = _pv_per_minute(pv, self.minutes)
+        self.pv = pv_per_minute(pv, self.minutes)
 
         if demand is None:
             demand = self._default_demand(rng_demand)
-        minute = np.asarray(demand.minute, dtype=np.int64)
-        origin = np.asarray(demand.origin, dtype=np.int64)
-        dest = np.asarray(demand.destination, dtype=np.int64)
-        if not (minute.shape == origin.shape == dest.shape) or minute.ndim != 1:
-            raise InvalidInputError("demand.minute, origin and destination must be 1-D of equal "
-                                    "length.")
-        if minute.size and np.any(np.diff(minute) < 0):
-            raise InvalidInputError("demand.minute must be sorted (non-decreasing).")
-        for name, arr in (("origin", origin), ("destination", dest)):
-            if arr.size and (arr.min() < 0 or arr.max() >= net.n_areas):
-                raise InvalidInputError(
-                    f"demand.{name} holds areas outside 0..{net.n_areas - 1}; map zones to "
-                    "area indices first.")
-        keep = (minute >= sc.start_minute) & (minute < sc.end_minute)
-        self.n_requests_read = int(minute.size)
-        _check_window(minute, keep, sc)
-        # Rides in (minute, origin, destination) order: per-request random draws
-        # (bids, willingness) and the slot's ride order then depend on the
-        # requests, not on the order of rows within a minute of the input.
-        order = np.lexsort((dest[keep], origin[keep], minute[keep]))
-        self.ride_minute = minute[keep][order]
-        self.ride_origin = origin[keep][order]
-        self.ride_dest = dest[keep][order]
+        self.n_requests_read = len(demand.minute)
+        self.ride_minute, self.ride_origin, self.ride_dest = window_rides(demand, sc, net.n_areas)
         n_rides = self.ride_minute.size
         self._ride_offsets = np.searchsorted(
             self.ride_minute, np.arange(sc.start_minute, sc.end_minute + 1))
@@ -421,34 +377,14 @@ class Simulation:
         # Constants of the per-minute loop, looked up once.
         self._low = fp.low_soc_kwh
         self._high = fp.high_soc_kwh
-        self._charge_cap = fp.charge_request_max_soc_fraction * fp.battery_kwh + _EPS
         self._finishing_soc = fp.battery_kwh - (sc.charging.finishing_window_minutes
                                                 * sc.charging.rate_kwh_per_min) - _EPS
-        edge = self.fleet.edge_minutes
-        drive = self.fleet.drive
-        h = self._hops
-        # Minimum SOC for a ride, by (EV area, origin, destination): the low
-        # threshold and the energy for pickup + trip + fixed minutes; +inf out
-        # of the pickup radius. A fossil fleet has no SOC condition.
-        need = drive * (edge * (h[:, :, None] + h[None, :, :]) + fp.trip_fixed_minutes)
-        need = np.maximum(need, fp.low_soc_kwh) if sc.uses_energy else np.full_like(need, -np.inf)
-        self._ride_soc = np.where((h <= fp.pickup_radius_hops)[:, :, None], need - _EPS, np.inf)
-        # Minimum SOC to reach each station, by EV area (+inf out of the radius).
-        d = h[:, self.station_area]
-        # a charge trip drives its edges and the fixed minutes at the station
-        reach = (drive * (edge * d + fp.charge_trip_fixed_minutes) - _EPS if sc.uses_energy
-                 else np.full(d.shape, -np.inf))
-        self._station_soc = np.where(d <= fp.station_radius_hops, reach, np.inf)
-        self._station_hops = d.astype(float)
-        if not sc.uses_energy:
-            self._charge_cap = np.inf
+        self.tables = slot_tables(sc, net, self.station_area, self.fleet)
         self._station_index = np.arange(n_st, dtype=np.int64)
-        self._no_area = np.zeros(net.n_areas, dtype=bool)
         self._zero_loss = np.zeros(n_st)
-        self._ride_bounds = (inc.ride_min, inc.ride_max)
-        self._charge_bounds = (inc.charge_min, inc.charge_max)
+        self.ride_bounds = (inc.ride_min, inc.ride_max)
+        self.charge_bounds = (inc.charge_min, inc.charge_max)
         self._sharing = sc.ride_sharing
-        self._interrupt = sc.interrupt_charging
         self._grid_low = sc.uses_energy and sc.grid_charge_when_low
         self._night = sc.uses_energy and sc.charging.night_grid_charging
         self._count_last = sc.count_last_charging_minute
@@ -460,6 +396,7 @@ class Simulation:
         self.last_advance: AdvanceReport | None = None
         self.row = 0
         self._solve_slot: Any = None
+        self._state: MinuteState | None = None
 
     # ----------------------------------------------------------------- set-up
     def _default_demand(self, rng: np.random.Generator) -> Any:
@@ -478,20 +415,89 @@ class Simulation:
 
     @property
     def minute(self) -> int:
-        """Absolute minute the next :meth:`step` simulates."""
+        """Absolute minute the next :meth:`step` (or the minute in progress) simulates."""
         return int(self.scenario.start_minute + self.row)
+
+    @property
+    def solve_options(self) -> dict[str, Any]:
+        """Keyword options of :func:`ridecharge.slot.solve_slot` for this scenario.
+
+        What :meth:`solve_slot` passes (method, iterations, tolerance,
+        certificate, the authors' code's choices ...), for a coordinator that
+        solves a joint instance the same way.
+        """
+        sc = self.scenario
+        return {
+            "method": sc.slot_method,
+            "maxiter": sc.slot_maxiter,
+            "tol": sc.slot_tol,
+            "incentives": sc.issues_charge_requests,
+            "ev_player": not sc.autonomous_fleet,
+            "certificate": sc.certificate,
+            "proximal": sc.slot_proximal,
+            "damping": sc.slot_damping,
+            "puc_loss": sc.puc_loss,
+            "fixed_passes": sc.fixed_passes,
+            "start": sc.slot_start,
+            "start_weight": 1.0 / sc.fleet.n_evs,
+            "rsp_variant": sc.rsp_variant,
+        }
 
     # ------------------------------------------------------------------- step
     def step(self) -> None:
         """Simulate one minute (advance, charge requests, slot game, dispatch, record).
 
+        The composition of the phases (class Notes): :meth:`begin_minute`,
+        :meth:`station_counts`, :meth:`charge_requests`, :meth:`build_slot`,
+        :meth:`solve_slot`, :meth:`finish_slot`, :meth:`end_minute`.
+
         Raises
         ------
         RuntimeError
-            If the window is already finished.
+            If the window is already finished or a minute is in progress.
+        """
+        state = self.begin_minute()
+        if self.scenario.issues_charge_requests:
+            committed, v_ch = self.station_counts()
+            req_station = self.charge_requests(committed)
+        else:
+            v_ch = None
+            req_station = _NO_RIDES
+        draft = self.build_slot(state, req_station, v_ch)
+        result = self.solve_slot(draft) if draft is not None else None
+        self.finish_slot(state, draft, result)
+        self.end_minute(state)
+
+    def _current(self, state: MinuteState, phase: str) -> None:
+        if self._state is None or state is not self._state:
+            raise RuntimeError(
+                f"{phase}: the state is not the minute in progress; call begin_minute() first "
+                "and pass the state it returned.")
+
+    def begin_minute(self) -> MinuteState:
+        """Phase 1: advance the fleet one minute, start grid charging, collect the rides.
+
+        Advances the fleet (movement, energy, charging progress, arrivals,
+        drop-offs), starts grid charging where it applies (BAU low SOC, the
+        night option) and collects the minute's rides (those re-offered
+        after a decline, then the new ones). No charge requests yet.
+
+        Returns
+        -------
+        MinuteState
+            The minute in progress, to pass to the later phases.
+
+        Raises
+        ------
+        RuntimeError
+            If the window is finished or the previous minute was not ended
+            (:meth:`end_minute`).
         """
         if self.done:
             raise RuntimeError("the simulation window is finished; call result().")
+        if self._state is not None:
+            raise RuntimeError(
+                f"minute {self._state.minute} is in progress; call end_minute(state) first.")
         sc = self.scenario
         fleet = self.fleet
         r = self.row
@@ -513,44 +519,21 @@ class Simulation:
         new = self._ride_ids[lo:hi]
         rides = np.concatenate([self._carried, new]) if self._carried.size else new
         self._carried = _NO_RIDES
+        self._state = MinuteState(row=r, minute=t, rides=rides, new_rides=int(new.size),
+                                  advance=report)
+        return self._state
 
-        if sc.issues_charge_requests:
-            committed, v_ch = self._station_counts()
-            req_station = self._charge_requests(r, committed)
-        else:
-            v_ch = None
-            req_station = _NO_RIDES
-        n_charge = req_station.size
+    def station_counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """EVs committed to each station (surplus rule) and charging there (``v_ch,s``).
 
-        served_now = missed_now = charges_now = 0
-        mean_ride_inc = mean_charge_inc = math.nan
-        if rides.size or n_charge:
-            out = self._slot(r, t, rides, req_station, v_ch)
-            served_now, missed_now, charges_now, mean_ride_inc, mean_charge_inc = out
-
-        soc = fleet.soc
-        low = int(np.count_nonzero(soc < self._low))
-        high = int(np.count_nonzero(soc > self._high))
-        self.recorder.record(
-            counts=fleet.counts(),
-            soc_bands=(low, soc.size - low - high, high),
-            mean_soc=float(np.add.reduce(soc)) / soc.size if soc.size else math.nan,
-            ride_requests=int(new.size),
-            rides_served=served_now,
-            rides_missed=missed_now,
-            charge_requests=n_charge,
-            charges_assigned=charges_now,
-            mean_ride_incentive=mean_ride_inc,
-            mean_charge_incentive=mean_charge_inc,
-            pv_kw=self.p_ref[r],
-            draw_kw=(report.station_kw if self._count_last
-                     else report.station_kw - report.station_last_kw),
-            grid_charging_kw=report.grid_charging_kw,
-        )
-        self.row = r + 1
-
-    def _station_counts(self) -> tuple[np.ndarray, np.ndarray]:
-        """EVs committed to each station (surplus rule) and charging there (``v_ch,s``)."""
+        Returns
+        -------
+        committed : ndarray of int, shape (S,)
+            EVs charging at or heading to each station, except those within
+            ``finishing_window_minutes`` of full.
+        charging : ndarray of int, shape (S,)
+            EVs charging at each station (``v_ch,s`` of ``L_s``).
+        """
         fleet = self.fleet
         n_st = self.station_area.size
         st = fleet.station
@@ -564,7 +547,38 @@ class Simulation:
         v_ch = np.bincount(st[charging], minlength=n_st)
         return committed, v_ch
 
-    def _charge_requests(self, r: int, committed: np.ndarray) -> np.ndarray:
+    def _station_vector(self, name: str, value: np.ndarray) -> np.ndarray:
+        value = np.asarray(value)
+        if value.shape != self.station_area.shape:
+            raise InvalidInputError(
+                f"{name} must have one entry per station, shape {self.station_area.shape}, got "
+                f"{value.shape}.")
+        return value
+
+    def charge_requests(self, committed: np.ndarray) -> np.ndarray:
+        """This minute's charge requests from the committed EVs per station.
+
+        ``surplus = P_ref,s - p_ch committed_s``; ``floor(surplus / unit)``
+        requests at ``s`` when the minute's gate passes (module docstring).
+        A coordinator of several fleets passes the sum of their counts.
+
+        Parameters
+        ----------
+        committed : ndarray of int, shape (S,)
+            EVs committed to each station (:meth:`station_counts`).
+
+        Returns
+        -------
+        ndarray of int
+            Station index of each request, grouped by station (increasing).
+
+        Raises
+        ------
+        gnep.exceptions.InvalidInputError
+            If ``committed`` does not have one entry per station.
+        """
+        committed = self._station_vector("committed", committed)
+        r = self.row
         if not self.gate[r]:
             return _NO_RIDES
         sc = self.scenario
@@ -577,263 +591,134 @@ class Simulation:
             return _NO_RIDES
         return np.repeat(self._station_index, count)
 
-    def _slot(self, r: int, t: int, rides: np.ndarray, req_station: np.ndarray,
-              v_ch: np.ndarray | None) -> tuple[int, int, int, float, float]:
-        sc = self.scenario
-        fleet = self.fleet
-        status = fleet.status
-        p = rides.size
-        q = req_station.size
+    def pv_reference(self) -> np.ndarray:
+        """``P_ref,s`` of the minute in progress, per station [kW] (shape (S,))."""
+        return self.p_ref[self.row]
 
-        if self._interrupt:
-            cand = ((status == IDLE) | (status == CHARGING)).nonzero()[0]
-        else:
-            cand = (status == IDLE).nonzero()[0]
+    def loss_target(self, v_ch: np.ndarray | None) -> np.ndarray:
+        """The PUC's loss targets ``L_s = c_RER (P_ref,s - v_ch,s p_ch)`` of the minute.
+
+        Parameters
+        ----------
+        v_ch : ndarray of int, shape (S,), or None
+            EVs charging at each station (a coordinator passes the combined
+            count); ``None``: zero targets (no charge requests, BAU/fossil).
+
+        Returns
+        -------
+        ndarray, shape (S,)
+            Loss target per station [USD/min scale of ``c_rer`` x kW].
+        """
+        if v_ch is None:
+            return self._zero_loss
+        v_ch = self._station_vector("v_ch", v_ch)
+        r = self.row
+        return self.c_rer[r] * (self.p_ref[r] - v_ch * self.scenario.charging.power_kw)
+
+    def charge_incentive_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-station bounds ``(rho_min, rho_max)`` of the minute's charge incentives [-]."""
+        r = self.row
+        return self.b_min[r], self.b_max[r]
+
+    def build_slot(self, state: MinuteState, req_station: np.ndarray, v_ch: np.ndarray | None,
+                   *, reduce: bool | None = None) -> SlotDraft | None:
+        """Phase 3: this fleet's slot game of the minute, or ``None`` if nothing to solve.
+
+        Candidates are the available EVs with a feasible pair
+        (:func:`ridecharge.slot_builder.usable_candidates`, randomly ordered
+        with ``tie_break="random"``), plus with ride sharing the busy EVs
+        that may take a shared rider.
+
+        Parameters
+        ----------
+        state : MinuteState
+            From :meth:`begin_minute`.
+        req_station : ndarray of int
+            Station of each charge request (:meth:`charge_requests`; empty
+            without requests).
+        v_ch : ndarray of int, shape (S,), or None
+            EVs charging per station for the loss targets
+            (:meth:`loss_target`); ``None`` for zero targets.
+        reduce : bool, optional
+            Override the exact reduction of large slots (``None``: the
+            ``reduce_slots`` rule; a coordinator that needs every request
+            column of a shared game passes ``False``).
+
+        Returns
+        -------
+        SlotDraft or None
+            The instance and the bookkeeping of its dispatch; ``None``
+            without requests or without a candidate having a feasible pair
+            (the minute's rides are then missed).
+
+        Raises
+        ------
+        RuntimeError
+            If ``state`` is not the minute in progress or its slot is
+            already built.
+        """
+        self._current(state, "build_slot")
+        if state.built:
+            raise RuntimeError("build_slot: this minute's slot is already built.")
+        state.built = True
+        req_station = np.asarray(req_station, dtype=np.int64)
+        state.charge_requests = int(req_station.size)
+        rides = state.rides
+        if not (rides.size or req_station.size):
+            return None
+        fleet = self.fleet
+        tables = self.tables
+        r = state.row
         origin = self.ride_origin[rides]
         dest = self.ride_dest[rides]
-        cand = self._usable(cand, origin, dest, req_station)
+        cand = usable_candidates(tables, fleet, candidate_pool(tables, fleet), origin, dest,
+                                 req_station)
         if self._rng_tie is not None and cand.size > 1:
             # equal-cost assignments go to the EV met first: a random row order
             # breaks ties at random (seeded), as a MILP solver's tie-breaking may
             cand = cand[self._rng_tie.permutation(cand.size)]
-        node_c = fleet.node[cand]
-        soc_c = fleet.soc[cand][:, None]
-        node_col = node_c[:, None]
-        c_ride = self._hops[node_col, origin]
-        r_feas = soc_c >= self._ride_soc[node_col, origin, dest]
-        if self._reduce == "always" or (
-                self._reduce == "auto" and cand.size * (p + q) >= REDUCE_MIN_ENTRIES):
-            keep, req_station = self._reduce_slot(cand, node_c, soc_c, r_feas, req_station)
-            q = req_station.size
-            if keep is not None:
-                cand, node_c, soc_c = cand[keep], node_c[keep], soc_c[keep]
-                c_ride, r_feas = c_ride[keep], r_feas[keep]
-                node_col = node_c[:, None]
-        n_base = cand.size
-        detour = None
-        occupied = None
-        if self._sharing and p:
-            shared = self._sharing_rows(rides, origin, dest)
-            if shared is not None:
-                busy, c_s, f_s, detour = shared
-                cand = np.concatenate([cand, busy])
-                c_ride = np.concatenate([c_ride, c_s])
-                r_feas = np.concatenate([r_feas, f_s])
-                occupied = np.zeros(cand.size)
-                occupied[n_base:] = fleet.occupied[busy]
-
-        if q:
-            f_station = soc_c >= self._station_soc[node_c]
-            f_station &= soc_c <= self._charge_cap
-            if self._interrupt:
-                f_station &= (status[cand[:n_base]] == IDLE)[:, None]
-            d_cost = self._station_hops[node_c][:, req_station]
-            c_feas = f_station[:, req_station]
-            extra = cand.size - n_base
-            if extra:
-                d_cost = np.concatenate([d_cost, np.zeros((extra, q))])
-                c_feas = np.concatenate([c_feas, np.zeros((extra, q), dtype=bool)])
-            usable = r_feas.any(axis=1) | c_feas.any(axis=1)
+        if reduce is None:
+            threshold = {"auto": REDUCE_MIN_ENTRIES, "always": 0.0, "never": math.inf}[self._reduce]
         else:
-            d_cost = np.zeros((cand.size, 0))
-            c_feas = d_cost.astype(bool)
-            usable = r_feas.any(axis=1)
-        rows = usable.nonzero()[0]
-        if rows.size == 0:
-            return self._finish(t, rides, None, rows, n_base, cand, req_station, detour)
-        if rows.size < cand.size:
-            r_feas = r_feas[rows]
-            c_feas = c_feas[rows]
-            c_ride = c_ride[rows]
-            d_cost = d_cost[rows]
-        c_ride = c_ride.astype(float)
+            threshold = 0.0 if reduce else math.inf
+        arrays = slot_arrays(tables, fleet, cand, origin, dest,
+                             self.ride_willing[rides] if self._sharing else None, req_station,
+                             reduce_min_entries=threshold)
+        if arrays.rows.size == 0:
+            return None
+        c_ride = arrays.ride_cost
         w = self.ride_bid[rides] - self.alpha[r] * (c_ride + self._ride_trip[rides])
-        if occupied is not None and self.beta[r]:
-            w += (self.beta[r] * occupied[rows])[:, None]
-
-        if v_ch is None:
-            loss = self._zero_loss
-        else:
-            loss = self.c_rer[r] * (self.p_ref[r] - v_ch * sc.charging.power_kw)
-        slot = self._slot_module()
-        instance = slot.SlotInstance(
+        if arrays.occupied is not None and self.beta[r]:
+            w += (self.beta[r] * arrays.occupied)[:, None]
+        rho_min, rho_max = self.charge_incentive_bounds()
+        instance = self._slot_module().SlotInstance(
             ride_cost=c_ride,
-            charge_cost=d_cost,
-            ride_feasible=r_feas,
-            charge_feasible=c_feas,
+            charge_cost=arrays.charge_cost,
+            ride_feasible=arrays.ride_feasible,
+            charge_feasible=arrays.charge_feasible,
             ride_fixed_incentive=w,
-            charge_station=req_station,
-            loss_target=loss,
-            rho_min=self.b_min[r],
-            rho_max=self.b_max[r],
-            ride_bounds=self._ride_bounds,
-            charge_bounds=self._charge_bounds,
+            charge_station=arrays.req_station,
+            loss_target=self.loss_target(v_ch),
+            rho_min=rho_min,
+            rho_max=rho_max,
+            ride_bounds=self.ride_bounds,
+            charge_bounds=self.charge_bounds,
         )
-        result = slot.solve_slot(
-            instance,
-            method=sc.slot_method,
-            maxiter=sc.slot_maxiter,
-            tol=sc.slot_tol,
-            incentives=sc.issues_charge_requests,
-            ev_player=not sc.autonomous_fleet,
-            certificate=sc.certificate,
-            proximal=sc.slot_proximal,
-            damping=sc.slot_damping,
-            puc_loss=sc.puc_loss,
-            fixed_passes=sc.fixed_passes,
-            start=sc.slot_start,
-            start_weight=1.0 / sc.fleet.n_evs,
-            rsp_variant=sc.rsp_variant,
-        )
-        self.slot_recorder.record(t, int(rows.size), p, q, result)
-        if self.on_slot is not None:
-            self.on_slot(t, instance, result)
-        return self._finish(t, rides, result, rows, n_base, cand, req_station, detour)
+        draft = SlotDraft(minute=state.minute, row=r, rides=rides, instance=instance,
+                          arrays=arrays)
+        state.draft = draft
+        return draft
 
-    def _reduce_slot(self, cand: np.ndarray, node: np.ndarray, soc: np.ndarray,
-                     r_feas: np.ndarray,
-                     req_station: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
-        """Exact reduction of a large slot: copies of an EV, surplus charge requests.
+    def solve_slot(self, draft: SlotDraft) -> Any:
+        """Phase 3': solve ``draft.instance`` with the scenario's method and options.
 
-        Two stationary EVs with the same status, area and feasibility row
-        have identical rows in every sweep of the slot game (costs, ``w``,
-        and the PUC only rewards assigned pairs), and at most ``deg`` of a
-        class (``deg`` = its feasible requests) can be assigned, so the
-        class keeps its ``min(count, deg)`` lowest-index EVs. Likewise the
-        charge requests of one station are identical columns and at most
-        ``e_s`` (the kept EVs that may charge at ``s``) can be served: the
-        station keeps its first ``min(q_s, e_s)`` requests, the rest lapse
-        unassigned as any unassigned request does. Any optimum of the full
-        assignment maps to one of the reduced problem of the same value by
-        exchanges inside a class, so the equilibria, the served counts and
-        the certificates are those of the full slot; among equal-cost
-        choices the EV picked may differ from the unreduced game's.
+        :func:`ridecharge.slot.solve_slot` with :attr:`solve_options`.
 
         Returns
         -------
-        keep : ndarray of bool or None
-            Rows of ``cand`` kept (``None``: all).
-        req_station : ndarray of int
-            The kept charge requests (station per request, order kept).
+        SlotResult
         """
-        m = cand.size
-        q = req_station.size
-        deg = np.count_nonzero(r_feas, axis=1)
-        if q:
-            f_station = (soc >= self._station_soc[node]) & (soc <= self._charge_cap)
-            if self._interrupt:
-                f_station &= (self.fleet.status[cand] == IDLE)[:, None]
-            per_station = np.bincount(req_station, minlength=f_station.shape[1])
-            deg = deg + f_station @ per_station
-        else:
-            f_station = np.zeros((m, 0), dtype=bool)
-        bits = np.packbits(np.concatenate([r_feas, f_station], axis=1), axis=1)
-        head = np.stack([node, self.fleet.status[cand].astype(np.int64)], axis=1)
-        raw = np.ascontiguousarray(np.concatenate([head.view(np.uint8), bits], axis=1))
-        cls = np.unique(raw.view(np.dtype((np.void, raw.shape[1]))).ravel(),
-                        return_inverse=True)[1].ravel()
-        order = np.argsort(cls, kind="stable")
-        sorted_cls = cls[order]
-        rank = np.empty(m, dtype=np.int64)
-        rank[order] = np.arange(m) - np.searchsorted(sorted_cls, sorted_cls)
-        keep = rank < deg
-        if q:
-            reach = np.count_nonzero(f_station[keep], axis=0)
-            order = np.argsort(req_station, kind="stable")
-            sorted_st = req_station[order]
-            col_rank = np.empty(q, dtype=np.int64)
-            col_rank[order] = np.arange(q) - np.searchsorted(sorted_st, sorted_st)
-            req_station = req_station[col_rank < reach[req_station]]
-        return (None if keep.all() else keep), req_station
-
-    def _usable(self, cand: np.ndarray, origin: np.ndarray, dest: np.ndarray,
-                req_station: np.ndarray) -> np.ndarray:
-        """The candidates with at least one feasible ride or charge pair this minute.
-
-        Found before any (EV, request) array is built: ``soc >= need_j`` for
-        some ride ``j`` exactly when ``soc`` reaches the smallest need of the
-        EV's area, and a charge pair exists exactly when the EV may charge
-        at one of the stations with requests. The rows and their order are
-        the ones the full arrays would keep, so the slot game is unchanged;
-        at city scale most idle EVs are unusable (low SOC, out of reach)
-        and the arrays stay small.
-        """
-        if not cand.size:
-            return cand
-        node = self.fleet.node[cand]
-        soc = self.fleet.soc[cand]
-        keep = np.zeros(cand.size, dtype=bool)
-        if origin.size:
-            keep |= soc >= self._ride_soc[:, origin, dest].min(axis=1)[node]
-        if req_station.size:
-            stations = np.unique(req_station)
-            reach = (soc[:, None] >= self._station_soc[node][:, stations]).any(axis=1)
-            reach &= soc <= self._charge_cap
-            if self._interrupt:
-                reach &= self.fleet.status[cand] == IDLE
-            keep |= reach
-        return cand if keep.all() else cand[keep]
-
-    def _sharing_rows(self, rides: np.ndarray, origin: np.ndarray,
-                      dest: np.ndarray) -> tuple[np.ndarray, ...] | None:
-        """Busy EVs that may take a shared rider now: (evs, c, feasible, detour)."""
-        sc = self.scenario
-        fleet = self.fleet
-        willing = self.ride_willing[rides]
-        if not np.count_nonzero(willing):
-            return None
-        wanted = self._no_area.copy()
-        wanted[dest[willing]] = True
-        busy = (self._share_ok & wanted[fleet.ride_dest]).nonzero()[0]
-        if not busy.size:
-            return None
-        if self._on_path is None:  # built in __init__ whenever sharing is on
-            raise RuntimeError("sharing rows requested by a simulation built without ride sharing")
-        f_s, c_s, detour = sharing_pickup(fleet, busy, origin, dest, self._on_path,
-                                          sc.max_detour_minutes, sc.sharing_rule)
-        f_s &= willing
-        f_s &= c_s <= sc.fleet.pickup_radius_hops
-        if sc.uses_energy:
-            s_b = fleet.soc[busy]
-            f_s &= (s_b >= self._low)[:, None]
-            # exact energy test on each pair's own detour (never a bound of the rule)
-            need = fleet.drive * (self._ride_minutes_left(busy)[:, None] + detour) - _EPS
-            f_s &= s_b[:, None] >= need
-        keep = f_s.any(axis=1)
-        if not np.count_nonzero(keep):
-            return None
-        return busy[keep], c_s[keep], f_s[keep], detour[keep]
-
-    def _ride_minutes_left(self, evs: np.ndarray) -> np.ndarray:
-        """Driving minutes (fixed minutes included) left on the ride of busy EVs [min].
-
-        A moving EV: the rest of its edge, the edges to its target, for an EV
-        still going to its first pickup the edges of the trip, then the fixed
-        minutes; an EV spending its fixed minutes: what is left of them.
-        """
-        fleet = self.fleet
-        left = fleet.event[evs] - fleet.clock
-        edge = fleet.edge_minutes
-        road = left + edge * self._hops[fleet.nxt[evs], fleet.target[evs]]
-        road += np.where(fleet.status[evs] == TO_PICKUP,
-                         edge * self._hops[fleet.target[evs], fleet.ride_dest[evs]], 0)
-        road += self.scenario.fleet.trip_fixed_minutes
-        return np.where(fleet.moving[evs], road, np.where(fleet.dwelling[evs], left, 0))
-
-    @property
-    def _share_ok(self) -> np.ndarray:
-        """EVs that may take a shared rider: only willing riders, a free seat, and
-
-        riding on the road (``"detour"``, ``"first_half"``) or, with
-        ``"authors"``, holding a ride in any phase (to the first pickup, on the
-        road, in the fixed minutes at the destination).
-        """
-        fleet = self.fleet
-        ok = fleet.all_willing & (fleet.occupied < self.scenario.fleet.seats)
-        if self.scenario.sharing_rule == "authors":
-            holding = (fleet.status == RIDING) | (fleet.status == TO_PICKUP)
-            return ok & holding & (fleet.moving | fleet.dwelling)
-        return ok & fleet.moving & (fleet.status == RIDING)
+        return self._slot_module().solve_slot(draft.instance, **self.solve_options)
 
     def _slot_module(self) -> Any:
         if self._solve_slot is None:
@@ -849,15 +734,60 @@ class Simulation:
             return None
         return self._rng_comply.random(n) < c
 
-    def _finish(self, t: int, rides: np.ndarray, result: Any, rows: np.ndarray, n_base: int,
-                cand: np.ndarray, req_station: np.ndarray,
-                detour: np.ndarray | None) -> tuple[int, int, int, float, float]:
+    def finish_slot(self, state: MinuteState, draft: SlotDraft | None, result: Any) -> None:
+        """Phase 4: record the solved slot, dispatch it and update the ride outcomes.
+
+        Parameters
+        ----------
+        state : MinuteState
+            The minute in progress.
+        draft : SlotDraft or None
+            From :meth:`build_slot` of this minute (``None``: nothing was
+            solved and the minute's rides are missed).
+        result : SlotResult or None
+            A result for ``draft.instance``, from :meth:`solve_slot` or from
+            a joint game of a coordinator (same field meanings: ``ride_ev``
+            and ``charge_ev`` give the instance row per request or -1, the
+            incentives per request, the status and certificates recorded in
+            ``slots``); ``None`` with ``draft=None``.
+
+        Raises
+        ------
+        RuntimeError
+            If ``state`` is not the minute in progress, the slot was already
+            finished, or ``draft`` is not this minute's.
+        gnep.exceptions.InvalidInputError
+            If ``result`` does not fit ``draft.instance``.
+        """
+        self._current(state, "finish_slot")
+        if state.finished:
+            raise RuntimeError("finish_slot: this minute's slot is already finished.")
+        if draft is not state.draft:
+            raise RuntimeError("finish_slot: draft is not the one build_slot returned this minute.")
+        if draft is not None:
+            if result is None:
+                raise InvalidInputError("finish_slot: a draft needs its SlotResult (got None).")
+            check_slot_result(draft, result)
+            self.slot_recorder.record(state.minute, int(draft.arrays.rows.size), draft.n_rides,
+                                      draft.n_charges, result)
+            if self.on_slot is not None:
+                self.on_slot(state.minute, draft.instance, result)
+        elif result is not None:
+            raise InvalidInputError("finish_slot: a result was given without its draft.")
+        self._dispatch(state, draft, result)
+        state.finished = True
+
+    def _dispatch(self, state: MinuteState, draft: SlotDraft | None, result: Any) -> None:
         """Dispatch a solved slot (or none) and update the ride outcomes."""
         fleet = self.fleet
+        rides = state.rides
+        t = state.minute
         mean_ride = mean_charge = math.nan
         served_now = charges_now = 0
         declined = _NO_RIDES
-        if result is not None:
+        if draft is not None:
+            arrays = draft.arrays
+            rows, cand, n_base = arrays.rows, arrays.cand, arrays.n_base
             ride_row = result.ride_ev
             assigned = (ride_row >= 0).nonzero()[0]
             accept = self._comply(assigned.size)
@@ -872,6 +802,7 @@ class Simulation:
                 incentive = result.ride_incentive[assigned]
                 shared = pos >= n_base
                 if np.count_nonzero(shared):
+                    detour = arrays.detour
                     if detour is None:  # rows past n_base exist only with sharing rows
                         raise RuntimeError("a shared pickup was assigned without sharing detours")
                     fresh = ~shared
@@ -883,7 +814,7 @@ class Simulation:
                 else:
                     ev_f, id_f = evs, ids
                 if ev_f.size:
-                    if self._interrupt:
+                    if self.tables.interrupt:
                         fleet.stop_charging(ev_f[fleet.status[ev_f] == CHARGING])
                     fleet.assign_ride(ev_f, self.ride_origin[id_f], self.ride_dest[id_f],
                                       self.ride_willing[id_f])
@@ -901,7 +832,7 @@ class Simulation:
                     got = got[accept]
                 if got.size:
                     evs = cand[rows[charge_row[got]]]
-                    st = req_station[got]
+                    st = arrays.req_station[got]
                     fleet.assign_charge(evs, st, self.station_area[st])
                     charges_now = got.size
                     mean_charge = _finite_mean(result.charge_incentive[got])
@@ -913,8 +844,56 @@ class Simulation:
                 again = declined[self.declines[declined] == 1]
                 self._carried = again
                 missed_now -= again.size
-        return served_now, missed_now, charges_now, mean_ride, mean_charge
+        state.served = int(served_now)
+        state.missed = int(missed_now)
+        state.charges = int(charges_now)
+        state.mean_ride_incentive = mean_ride
+        state.mean_charge_incentive = mean_charge
 
+    def end_minute(self, state: MinuteState) -> None:
+        """Phase 5: record the minute's series row and advance the clock.
+
+        A minute whose slot was never built or finished (no
+        :meth:`finish_slot`) counts its rides as missed.
+
+        Raises
+        ------
+        RuntimeError
+            If ``state`` is not the minute in progress, or its slot was built
+            but not finished.
+        """
+        self._current(state, "end_minute")
+        if not state.finished:
+            if state.draft is not None:
+                raise RuntimeError("end_minute: the minute's slot was built but not finished; "
+                                   "call finish_slot(state, draft, result) first.")
+            self._dispatch(state, None, None)
+            state.finished = True
+        fleet = self.fleet
+        report = state.advance
+        soc = fleet.soc
+        low = int(np.count_nonzero(soc < self._low))
+        high = int(np.count_nonzero(soc > self._high))
+        self.recorder.record(
+            counts=fleet.counts(),
+            soc_bands=(low, soc.size - low - high, high),
+            mean_soc=float(np.add.reduce(soc)) / soc.size if soc.size else math.nan,
+            ride_requests=state.new_rides,
+            rides_served=state.served,
+            rides_missed=state.missed,
+            charge_requests=state.charge_requests,
+            charges_assigned=state.charges,
+            mean_ride_incentive=state.mean_ride_incentive,
+            mean_charge_incentive=state.mean_charge_incentive,
+            pv_kw=self.p_ref[state.row],
+            draw_kw=(report.station_kw if self._count_last
+                     else report.station_kw - report.station_last_kw),
+            grid_charging_kw=report.grid_charging_kw,
+        )
+        self.row = state.row + 1
+        self._state = None
+
+    # ----------------------------------------------------------------- result
     # ----------------------------------------------------------------- result
     def run(self, progress: bool = False) -> SimulationResult:
         """Simulate the remaining minutes and return the result.

@@ -53,11 +53,11 @@ class Mutant:
 
 MUTANTS: tuple[Mutant, ...] = (
     # the four mutants of issue 12 and its big-M mutant
-    Mutant("ride SOC without the 5 fixed minutes", "ridecharge/simulation.py",
+    Mutant("ride SOC without the 5 fixed minutes", "ridecharge/slot_builder.py",
            "need = drive * (edge * (h[:, :, None] + h[None, :, :]) + fp.trip_fixed_minutes)",
            "need = drive * (edge * (h[:, :, None] + h[None, :, :]))"),
-    Mutant("2/3 SOC cap on charge requests dropped", "ridecharge/simulation.py",
-           "f_station &= soc_c <= self._charge_cap",
+    Mutant("2/3 SOC cap on charge requests dropped", "ridecharge/slot_builder.py",
+           "f_station &= soc_c <= tables.charge_cap",
            "pass"),
     Mutant("sign of alpha in w_ij flipped", "ridecharge/simulation.py",
            "w = self.ride_bid[rides] - self.alpha[r] * (c_ride + self._ride_trip[rides])",
@@ -69,29 +69,29 @@ MUTANTS: tuple[Mutant, ...] = (
            "return float(upper + max_matched * (upper - lower) + 1.0)",
            "return float(upper + 1.0)"),
     # energy conservation
-    Mutant("sharing energy test on a bound of the detour", "ridecharge/simulation.py",
-           "need = fleet.drive * (self._ride_minutes_left(busy)[:, None] + detour) - _EPS",
-           "need = fleet.drive * (self._ride_minutes_left(busy)[:, None]"
-           " + np.minimum(detour, sc.max_detour_minutes)) - _EPS"),
+    Mutant("sharing energy test on a bound of the detour", "ridecharge/slot_builder.py",
+           "need = fleet.drive * (ride_minutes_left(tables, fleet, busy)[:, None] + detour) - _EPS",
+           "need = fleet.drive * (ride_minutes_left(tables, fleet, busy)[:, None]"
+           " + np.minimum(detour, tables.max_detour_minutes)) - _EPS"),
     Mutant("negative SOC clipped to 0", "ridecharge/fleet.py",
            "self.driven_kwh += drive",
            "self.driven_kwh += drive; np.maximum(soc, 0.0, out=soc)"),
-    Mutant("charge request energy without the fixed minutes", "ridecharge/simulation.py",
+    Mutant("charge request energy without the fixed minutes", "ridecharge/slot_builder.py",
            "reach = (drive * (edge * d + fp.charge_trip_fixed_minutes) - _EPS if sc.uses_energy",
            "reach = (drive * (edge * d) - _EPS if sc.uses_energy"),
     # the other rules
-    Mutant("charge request cap at full capacity", "ridecharge/simulation.py",
-           "self._charge_cap = fp.charge_request_max_soc_fraction * fp.battery_kwh + _EPS",
-           "self._charge_cap = fp.battery_kwh + _EPS"),
-    Mutant("station radius 2 hops", "ridecharge/simulation.py",
-           "self._station_soc = np.where(d <= fp.station_radius_hops, reach, np.inf)",
-           "self._station_soc = np.where(d <= fp.station_radius_hops + 1, reach, np.inf)"),
-    Mutant("pickup radius 3 hops", "ridecharge/simulation.py",
-           "self._ride_soc = np.where((h <= fp.pickup_radius_hops)[:, :, None], need - _EPS,"
+    Mutant("charge request cap at full capacity", "ridecharge/slot_builder.py",
+           "charge_cap = fp.charge_request_max_soc_fraction * fp.battery_kwh + _EPS",
+           "charge_cap = fp.battery_kwh + _EPS"),
+    Mutant("station radius 2 hops", "ridecharge/slot_builder.py",
+           "station_soc = np.where(d <= fp.station_radius_hops, reach, np.inf)",
+           "station_soc = np.where(d <= fp.station_radius_hops + 1, reach, np.inf)"),
+    Mutant("pickup radius 3 hops", "ridecharge/slot_builder.py",
+           "ride_soc = np.where((h <= fp.pickup_radius_hops)[:, :, None], need - _EPS,"
            " np.inf)",
-           "self._ride_soc = np.where((h <= fp.pickup_radius_hops + 1)[:, :, None],"
+           "ride_soc = np.where((h <= fp.pickup_radius_hops + 1)[:, :, None],"
            " need - _EPS, np.inf)"),
-    Mutant("low threshold not required for rides", "ridecharge/simulation.py",
+    Mutant("low threshold not required for rides", "ridecharge/slot_builder.py",
            "need = np.maximum(need, fp.low_soc_kwh) if sc.uses_energy"
            " else np.full_like(need, -np.inf)",
            "need = need if sc.uses_energy else np.full_like(need, -np.inf)"),
@@ -104,14 +104,14 @@ MUTANTS: tuple[Mutant, ...] = (
            "self.gate = gate_draw > self.pv if sc.bernoulli_gate"
            " else np.ones(n_min, dtype=bool)"),
     Mutant("L_s adds the charging power", "ridecharge/simulation.py",
-           "loss = self.c_rer[r] * (self.p_ref[r] - v_ch * sc.charging.power_kw)",
-           "loss = self.c_rer[r] * (self.p_ref[r] + v_ch * sc.charging.power_kw)"),
+           "return self.c_rer[r] * (self.p_ref[r] - v_ch * self.scenario.charging.power_kw)",
+           "return self.c_rer[r] * (self.p_ref[r] + v_ch * self.scenario.charging.power_kw)"),
     Mutant("sign of beta in w_ij flipped", "ridecharge/simulation.py",
-           "w += (self.beta[r] * occupied[rows])[:, None]",
-           "w -= (self.beta[r] * occupied[rows])[:, None]"),
-    Mutant("one seat too many for sharing", "ridecharge/simulation.py",
-           "ok = fleet.all_willing & (fleet.occupied < self.scenario.fleet.seats)",
-           "ok = fleet.all_willing & (fleet.occupied <= self.scenario.fleet.seats)"),
+           "w += (self.beta[r] * arrays.occupied)[:, None]",
+           "w -= (self.beta[r] * arrays.occupied)[:, None]"),
+    Mutant("one seat too many for sharing", "ridecharge/slot_builder.py",
+           "ok = fleet.all_willing & (fleet.occupied < tables.seats)",
+           "ok = fleet.all_willing & (fleet.occupied <= tables.seats)"),
     Mutant("detour bound strict", "ridecharge/fleet.py",
            "feasible = same_dest & (ahead | (back & (detour <= max_detour_minutes)))",
            "feasible = same_dest & (ahead | (back & (detour < max_detour_minutes)))"),
@@ -127,7 +127,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("no fixed minutes at the station", "ridecharge/fleet.py",
            "if self.charge_fixed_minutes:",
            "if False:"),
-    Mutant("rides kept in file order", "ridecharge/simulation.py",
+    Mutant("rides kept in file order", "ridecharge/simulation_inputs.py",
            "order = np.lexsort((dest[keep], origin[keep], minute[keep]))",
            "order = np.arange(int(np.count_nonzero(keep)))"),
 )

@@ -96,6 +96,8 @@ class CompeteSlotResult:
         only one ran).
     capacity_used : ndarray, shape (S,)
         EVs of all operators sent to each station this minute.
+    capacity_by_operator : ndarray of int, shape (K, S)
+        The same per operator (who got the chargers).
     free_chargers : ndarray, shape (S,)
         Free chargers before the slot (``inf``: unlimited).
     gains : dict of str to float
@@ -142,6 +144,7 @@ class CompeteSlotResult:
     statuses: dict[str, str]
     schemes_agree: bool | None
     capacity_used: np.ndarray
+    capacity_by_operator: np.ndarray
     free_chargers: np.ndarray
     gains: dict[str, float]
     certified: bool
@@ -281,9 +284,9 @@ def solve_compete_slot(
             f"slot: the {scheme} point violates the shared charger constraint; not dispatched")
     statuses = {name: r.status for name, r in runs.items()}
     agree = _same_point(runs["gauss-seidel"], runs["jacobi"]) if len(runs) == 2 else None
-    used = np.zeros(inst.n_stations)
-    for ce in charge_evs:
-        used += np.bincount(inst.charge_station[ce >= 0], minlength=inst.n_stations)
+    by_operator = np.array([np.bincount(inst.charge_station[ce >= 0], minlength=inst.n_stations)
+                            for ce in charge_evs]).reshape(len(charge_evs), inst.n_stations)
+    used = by_operator.sum(axis=0).astype(float)
     K, S = inst.n_operators, inst.n_stations
     kw: dict = {}
     if certificate == "none":
@@ -347,6 +350,7 @@ def solve_compete_slot(
         names=inst.names, operators=tuple(per_op), method=method, scheme=scheme,
         status=run.status, nit=run.nit, cycle_length=run.cycle_length, fallback=fallback,
         statuses=statuses, schemes_agree=agree, capacity_used=used,
+        capacity_by_operator=by_operator,
         free_chargers=inst.free_chargers.copy(), gains=gains, certified=certified,
         big_m=inst.big_m, message=message, **kw)
 

@@ -267,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "case study and write series, summaries and plots.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="{run,scenario,table,figures,schemes,ablation}")
+    sub = parser.add_subparsers(dest="command", metavar="{run,scenario,table,figures,schemes,ablation,compete}")
     sub.required = True
 
     run = sub.add_parser(
@@ -306,6 +306,17 @@ def build_parser() -> argparse.ArgumentParser:
     scen.add_argument("--out", metavar="FILE.toml",
                       help="file to write (default: print to stdout)")
     scen.set_defaults(handler=_cmd_scenario)
+
+    from ridecharge.compete import command as compete
+
+    rival = sub.add_parser(
+        "compete", help="competing operators sharing the stations' chargers (a GNEP per slot)",
+        description="Simulate K operators sharing the PV stations' chargers (default: one "
+                    "operator of 100 EVs, two of 50, two of 100; Gauss-Seidel and Jacobi), "
+                    "certify every joint slot with gnep.verify and write OUT/compete.csv and "
+                    "per-operator run folders.")
+    compete.add_compete_arguments(rival)
+    rival.set_defaults(handler=compete.compete_command)
 
     for name, help_, description in _ANALYSIS_COMMANDS:
         module = import_module(f"ridecharge.analysis.{name}")

@@ -128,7 +128,8 @@ def slot_row(minute: int, res: CompeteSlotResult, names: Sequence[str],
     ``vi_residual_operators``, ``potential``, ``ve_value``, ``ve_gap``
     (``potential - ve_value`` >= 0), ``prices_equal``, ``big_m``; per
     station label ``s``: ``free_s``, ``used_s``, ``ve_price_s``; per
-    operator ``o`` in the game and station: ``used_o_s``, ``price_o_s``,
+    operator ``o`` in the game and station: ``used_o_s``, ``ve_used_o_s``
+    (its chargers at the variational equilibrium), ``price_o_s``,
     ``price_requests_o_s``, ``price_net_o_s``; per player ``gain_<player>``.
     """
     row: dict[str, Any] = {
@@ -153,11 +154,14 @@ def slot_row(minute: int, res: CompeteSlotResult, names: Sequence[str],
         for j, lab in enumerate(labels):
             if k is None:
                 row[f"used_{name}_{lab}"] = 0
+                row[f"ve_used_{name}_{lab}"] = 0
                 row[f"price_{name}_{lab}"] = np.nan
                 row[f"price_requests_{name}_{lab}"] = np.nan
                 row[f"price_net_{name}_{lab}"] = np.nan
                 continue
             row[f"used_{name}_{lab}"] = int(res.capacity_by_operator[k, j])
+            if res.ve_capacity_by_operator.size:
+                row[f"ve_used_{name}_{lab}"] = int(res.ve_capacity_by_operator[k, j])
             if res.prices.size:
                 row[f"price_{name}_{lab}"] = res.prices[k, j]
                 row[f"price_requests_{name}_{lab}"] = res.price_requests[k, j]

@@ -128,6 +128,9 @@ class CompeteSlotResult:
         (``ve_value <= potential``; equal iff the point is a VE).
     ve_integral : bool
         The joint LP's vertex is 0/1.
+    ve_capacity_by_operator : ndarray of int, shape (K, S)
+        Chargers each operator gets at the variational equilibrium (compare
+        :attr:`capacity_by_operator`: who got the chargers at the point).
     big_m : float
         :attr:`CompeteInstance.big_m`.
     message : str
@@ -161,6 +164,7 @@ class CompeteSlotResult:
     potential: float = float("nan")
     ve_value: float = float("nan")
     ve_integral: bool = True
+    ve_capacity_by_operator: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
     big_m: float = float("nan")
     message: str = ""
 
@@ -299,11 +303,13 @@ def solve_compete_slot(
         requests, net = split_price(prices, inst.big_m)
         potential = float(sum(operator_cost(inst, k, run.request_evs[k], run.y_rides[k],
                                             run.y_charges[k]) for k in range(K)))
-        _, ve = variational_point(inst, run.y_rides, run.y_charges)
+        ve_evs, ve = variational_point(inst, run.y_rides, run.y_charges)
+        ve_by = np.array([np.bincount(inst.charge_station[x[p[k]:] >= 0], minlength=S)
+                          for k, x in enumerate(ve_evs)]).reshape(K, S)
         kw.update(prices=prices, price_requests=requests, price_net=net,
                   prices_equal=bool(np.all(np.abs(prices - prices[:1]) <= 1e-9 * inst.big_m)),
                   ve_prices=ve.station_price, potential=potential, ve_value=ve.value,
-                  ve_integral=ve.integral)
+                  ve_integral=ve.integral, ve_capacity_by_operator=ve_by)
         if certificate == "fast":
             # rsp gains are multiples of cost differences next to M; the others' are USD^2
             certified = all(g <= FAST_TOL * (inst.big_m if name.startswith("rsp") else 1.0)

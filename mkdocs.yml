@@ -31,6 +31,7 @@ nav:
   - "Schemes: is every slot an equilibrium?": schemes.md
   - "Ablation: the authors' choices": ablation.md
   - "City scale: the reference scenario": city.md
+  - "Competing operators: shared chargers": compete.md
   - "Tutorial: a new utility–fleet game": tutorial.md
   - Notebooks:
       - "Verify a claimed equilibrium": figures/notebooks/verify_a_claimed_equilibrium.md
@@ -41,6 +42,7 @@ nav:
       - gnep: api/gnep.md
       - "ridecharge: the slot game": api/ridecharge-game.md
       - "ridecharge: the simulation": api/ridecharge-simulation.md
+      - "ridecharge: competing operators": api/ridecharge-compete.md
       - ridecharge.analysis: api/analysis.md
 
 markdown_extensions:

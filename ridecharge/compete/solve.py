@@ -62,6 +62,9 @@ __all__ = ["COMPETE_CERTIFICATES", "CompeteSlotResult", "solve_compete_slot"]
 #: ``certificate="fast"``: a gain counts as 0 up to this times ``M`` (operators) or 1 USD^2.
 FAST_TOL: float = 1e-9
 
+#: The point is a VE of the sub-game when ``potential - ve_value <= VE_TOL max(1, |potential|)``.
+VE_TOL: float = 1e-9
+
 #: Valid ``certificate`` values of :func:`solve_compete_slot`.
 COMPETE_CERTIFICATES: tuple[str, ...] = ("verify", "fast", "none")
 
@@ -130,7 +133,10 @@ class CompeteSlotResult:
         The joint LP's vertex is 0/1.
     ve_capacity_by_operator : ndarray of int, shape (K, S)
         Chargers each operator gets at the variational equilibrium (compare
-        :attr:`capacity_by_operator`: who got the chargers at the point).
+        :attr:`capacity_by_operator`: who got the chargers at the point);
+        the point's own when it is a VE (``potential - ve_value <=``
+        :data:`VE_TOL` ``max(1, |potential|)``), since the joint LP may
+        return another of the tied optima.
     big_m : float
         :attr:`CompeteInstance.big_m`.
     message : str
@@ -304,8 +310,12 @@ def solve_compete_slot(
         potential = float(sum(operator_cost(inst, k, run.request_evs[k], run.y_rides[k],
                                             run.y_charges[k]) for k in range(K)))
         ve_evs, ve = variational_point(inst, run.y_rides, run.y_charges)
-        ve_by = np.array([np.bincount(inst.charge_station[x[p[k]:] >= 0], minlength=S)
-                          for k, x in enumerate(ve_evs)]).reshape(K, S)
+        if potential - ve.value <= VE_TOL * max(1.0, abs(potential)):
+            # the point is itself a VE: the LP's vertex is only one of the tied optima
+            ve_by = by_operator.copy()
+        else:
+            ve_by = np.array([np.bincount(inst.charge_station[x[p[k]:] >= 0], minlength=S)
+                              for k, x in enumerate(ve_evs)]).reshape(K, S)
         kw.update(prices=prices, price_requests=requests, price_net=net,
                   prices_equal=bool(np.all(np.abs(prices - prices[:1]) <= 1e-9 * inst.big_m)),
                   ve_prices=ve.station_price, potential=potential, ve_value=ve.value,

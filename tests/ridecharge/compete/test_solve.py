@@ -111,3 +111,47 @@ def test_bad_options() -> None:
         solve_compete_slot(inst, method="newton")
     with pytest.raises(ValueError, match="certificate"):
         solve_compete_slot(inst, certificate="merit")
+
+
+def _one_charger(d_first: float, d_second: float) -> CompeteInstance:
+    from ridecharge.slot import SlotInstance
+
+    def op(d: float) -> SlotInstance:
+        return SlotInstance(
+            ride_cost=np.zeros((1, 0)), charge_cost=np.array([[d, d]]),
+            ride_feasible=np.zeros((1, 0), bool), charge_feasible=np.ones((1, 2), bool),
+            ride_fixed_incentive=np.zeros((1, 0)), charge_station=np.array([0, 0]),
+            loss_target=np.array([0.5]), rho_min=-np.ones(1), rho_max=np.ones(1))
+    return CompeteInstance((op(d_first), op(d_second)), np.array([1.0]))
+
+
+def test_first_mover_gets_the_charger_and_the_ve_says_who_should() -> None:
+    # the first operator moves first and takes the only charger either way
+    fair = solve_compete_slot(_one_charger(0.0, 1.0))
+    assert fair.capacity_by_operator.tolist() == [[1], [0]]
+    assert fair.variational_operators == "yes"
+    assert np.array_equal(fair.ve_capacity_by_operator, fair.capacity_by_operator)
+    # its EV is the costlier one: a GNE that is not variational; the VE gives it to B
+    unfair = solve_compete_slot(_one_charger(1.0, 0.0))
+    assert unfair.verdict == "equilibrium" and unfair.variational == "not applicable"
+    assert unfair.capacity_by_operator.tolist() == [[1], [0]]
+    assert unfair.variational_operators == "no"
+    assert unfair.ve_capacity_by_operator.tolist() == [[0], [1]]
+    # by hand: the PUC pays A's pair L = 0.5, so A's effective cost is 1 - 0.5, B's 0 - 0
+    assert unfair.potential - unfair.ve_value == pytest.approx(0.5)
+    # the operator left out would pay about M for the charger, the holder nothing more
+    assert unfair.prices[1, 0] == pytest.approx(unfair.big_m - 0.0 - 0.0, abs=1.0)
+    assert unfair.price_requests[1, 0] == 1
+    # swapping the order hands the charger to B: who gets it is who moves first
+    swapped = solve_compete_slot(_one_charger(1.0, 0.0), order=[1, 0])
+    assert swapped.capacity_by_operator.tolist() == [[0], [1]]
+    assert swapped.variational_operators == "yes"
+
+
+def test_a_tied_ve_keeps_the_points_allocation() -> None:
+    # equal costs, no incentives: every allocation of the charger is a VE; the joint LP's
+    # vertex gives it to A, but the point (B first) is a VE too and keeps it with B
+    res = solve_compete_slot(_one_charger(0.0, 0.0), incentives=False, order=[1, 0])
+    assert res.capacity_by_operator.tolist() == [[0], [1]]
+    assert res.variational_operators == "yes"
+    assert res.ve_capacity_by_operator.tolist() == [[0], [1]]

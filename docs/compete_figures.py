@@ -1,0 +1,205 @@
+"""Figures and tables of ``docs/compete.md`` from a ``ridecharge compete`` run.
+
+Usage (from the repository root)::
+
+    ridecharge compete --seeds 0 1 2 --out runs/compete
+    python docs/compete_figures.py --runs runs/compete
+
+Writes ``docs/compete_figures/*.png`` (committed: ``docs/figures/`` is
+regenerated whole by ``docs/gen_figures.py`` at every site build) and prints
+the Markdown tables the page quotes, every number computed here from the
+run's ``compete.csv`` and ``compete_slots.csv`` files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "compete_figures"
+CONFIGS = ("one-100", "two-50", "two-100")
+METHODS = ("gauss-seidel", "jacobi")
+
+
+def _save(fig: object, name: str) -> None:
+    path = OUT / name
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    fig.savefig(tmp, dpi=110)  # type: ignore[attr-defined]
+    os.replace(tmp, path)
+
+
+def _slots(runs: Path) -> pd.DataFrame:
+    frames = []
+    for path in sorted(runs.glob("*/*/seed*/compete_slots.csv")):
+        seed = int(path.parent.name.removeprefix("seed"))
+        frame = pd.read_csv(path)
+        frame["config"], frame["method"], frame["seed"] = path.parts[-4], path.parts[-3], seed
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def _charger_shares(slots: pd.DataFrame) -> pd.DataFrame:
+    """Chargers each operator got over the day, at the point and at the VE."""
+    rows = []
+    for (config, method, seed), g in slots.groupby(["config", "method", "seed"]):
+        for op in ("A", "B"):
+            used = [c for c in g.columns if c.startswith(f"used_{op}_")]
+            ve = [c for c in g.columns if c.startswith(f"ve_used_{op}_")]
+            if not used:
+                continue
+            rows.append({"config": config, "method": method, "seed": seed, "operator": op,
+                         "chargers": float(g[used].fillna(0).to_numpy().sum()),
+                         "ve_chargers": float(g[ve].fillna(0).to_numpy().sum())})
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", default="runs/compete", help="a 'ridecharge compete' folder")
+    args = parser.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = Path(args.runs)
+    table = pd.read_csv(runs / "compete.csv")
+    slots = _slots(runs)
+    OUT.mkdir(parents=True, exist_ok=True)
+    seeds = sorted(table["seed"].unique())
+
+    # -- Q1: QoS, PL, served rides per operator --------------------------------------
+    allrows = table[table["operator"] == "all"]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    x = np.arange(len(CONFIGS))
+    for j, method in enumerate(METHODS):
+        sub = allrows[allrows["method"] == method]
+        for ax, col, label in ((axes[0], "qos_percent", "QoS [%] (all operators)"),
+                               (axes[1], "pl_percent", "PL [%] (combined draw)")):
+            means = [sub[sub["config"] == c][col].mean() for c in CONFIGS]
+            ax.bar(x + (j - 0.5) * 0.38, means, 0.36, label=method)
+            for i, c in enumerate(CONFIGS):
+                pts = sub[sub["config"] == c][col]
+                ax.plot(np.full(len(pts), x[i] + (j - 0.5) * 0.38), pts, "k.", ms=4)
+            ax.set_xticks(x, CONFIGS)
+            ax.set_title(label, fontsize=10)
+    lo = allrows["qos_percent"].min()
+    axes[0].set_ylim(max(0.0, lo - 5.0), 100.5)
+    axes[0].legend(fontsize=8)
+    ops = table[(table["operator"] != "all") & (table["method"] == "gauss-seidel")]
+    bottom = np.zeros(len(CONFIGS))
+    for op in ("A", "B"):
+        vals = np.array([ops[(ops["config"] == c) & (ops["operator"] == op)]["rides_served"].mean()
+                         if ((ops["config"] == c) & (ops["operator"] == op)).any() else 0.0
+                         for c in CONFIGS])
+        axes[2].bar(x, vals, 0.5, bottom=bottom, label=f"operator {op}")
+        bottom += vals
+    axes[2].set_xticks(x, CONFIGS)
+    axes[2].set_title("rides served per operator (Gauss–Seidel)", fontsize=10)
+    axes[2].legend(fontsize=8)
+    fig.suptitle(f"case 1, sunny, built-in day, paper's chargers; seeds {seeds}", fontsize=10)
+    fig.tight_layout()
+    _save(fig, "qos_pl.png")
+
+    # -- Q2: variational or not, and who gets the chargers ----------------------------
+    joint = slots[slots["n_operators"] > 1]
+    shares = _charger_shares(slots)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    labels, yes, no = [], [], []
+    for c in ("two-50", "two-100"):
+        for method in METHODS:
+            g = joint[(joint["config"] == c) & (joint["method"] == method)]
+            labels.append(f"{c}\n{method}")
+            yes.append((g["variational_operators"] == "yes").mean() * 100 if len(g) else 0)
+            no.append((g["variational_operators"] == "no").mean() * 100 if len(g) else 0)
+    xx = np.arange(len(labels))
+    axes[0].bar(xx, yes, 0.6, label="variational (VE of the operators' sub-game)")
+    axes[0].bar(xx, no, 0.6, bottom=yes, label="GNE, not variational")
+    axes[0].set_xticks(xx, labels, fontsize=8)
+    axes[0].set_ylabel("% of slots with both operators")
+    axes[0].legend(fontsize=8, loc="lower right")
+    width = 0.2
+    for i, c in enumerate(("two-50", "two-100")):
+        g = shares[(shares["config"] == c) & (shares["method"] == "gauss-seidel")]
+        for j, (col, what) in enumerate((("chargers", "dispatched"), ("ve_chargers", "VE"))):
+            tot = g.groupby("seed")[col].sum()
+            a = g[g["operator"] == "A"].set_index("seed")[col] / tot * 100
+            axes[1].bar(i + (j - 0.5) * 2 * width, a.mean(), 2 * width * 0.9,
+                        color=("tab:blue", "tab:orange")[j], label=what if i == 0 else None)
+            axes[1].plot(np.full(len(a), i + (j - 0.5) * 2 * width), a, "k.", ms=4)
+    axes[1].axhline(50, color="gray", lw=0.8, ls="--")
+    axes[1].set_xticks([0, 1], ["two-50", "two-100"])
+    axes[1].set_ylabel("operator A's share of the chargers [%]")
+    axes[1].set_title("Gauss–Seidel (A moves first) vs the VE", fontsize=10)
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, "variational.png")
+
+    # -- Q3: Gauss–Seidel vs Jacobi -------------------------------------------------------
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    agree = []
+    for c in CONFIGS:
+        g = slots[(slots["config"] == c) & (slots["method"] == "gauss-seidel")]
+        agree.append(100 * (g["schemes_agree"] == True).mean())  # noqa: E712
+    axes[0].bar(np.arange(len(CONFIGS)), agree, 0.5)
+    axes[0].set_xticks(np.arange(len(CONFIGS)), CONFIGS)
+    axes[0].set_ylabel("% of slots: both schemes, same point")
+    axes[0].set_ylim(min(agree) - 5 if agree else 0, 100.5)
+    for c in CONFIGS:
+        gs = allrows[(allrows["config"] == c) & (allrows["method"] == "gauss-seidel")]
+        ja = allrows[(allrows["config"] == c) & (allrows["method"] == "jacobi")]
+        m = gs.merge(ja, on="seed", suffixes=("_gs", "_ja"))
+        axes[1].plot(m["qos_percent_gs"], m["qos_percent_ja"], "o", label=c)
+    lims = [allrows["qos_percent"].min() - 0.5, allrows["qos_percent"].max() + 0.5]
+    axes[1].plot(lims, lims, "k--", lw=0.8)
+    axes[1].set_xlabel("day QoS [%], Gauss–Seidel dispatched")
+    axes[1].set_ylabel("day QoS [%], Jacobi dispatched")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, "schemes.png")
+
+    # -- tables ----------------------------------------------------------------------------
+    print("| config | scheme | QoS all [%] | PL all [%] | served A | served B | joint slots "
+          "| certified | VE yes | VE no | unequal prices | schemes differ | Jacobi conflicts |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for c in CONFIGS:
+        for method in METHODS:
+            a = allrows[(allrows["config"] == c) & (allrows["method"] == method)]
+            per = table[(table["config"] == c) & (table["method"] == method)]
+            sa = per[per["operator"] == "A"]["rides_served"].mean()
+            sb = per[per["operator"] == "B"]["rides_served"]
+            g = slots[(slots["config"] == c) & (slots["method"] == method)]
+            gj = g[g["n_operators"] > 1]
+            sb_text = f"{sb.mean():.0f}" if len(sb) else "–"
+            print(f"| {c} | {method} | {a['qos_percent'].mean():.1f} | "
+                  f"{a['pl_percent'].mean():.1f} | {sa:.0f} | {sb_text} | ", end="")
+            print(f"{len(g) / len(seeds):.0f} | {100 * g['certified'].mean():.1f}% | "
+                  f"{(g['variational_operators'] == 'yes').sum()} | "
+                  f"{(g['variational_operators'] == 'no').sum()} | "
+                  f"{int((~gj['prices_equal'].astype(bool)).sum())} | "
+                  f"{int((g['schemes_agree'] == False).sum())} | "  # noqa: E712
+                  f"{int((g['status_jacobi'] == 'conflict').sum())} |")
+    print()
+    print("| config | scheme | chargers to A | to B | at the VE: A | B | mean VE gap of "
+          "non-VE slots [cost units] |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for c in ("two-50", "two-100"):
+        for method in METHODS:
+            g = shares[(shares["config"] == c) & (shares["method"] == method)]
+            s = slots[(slots["config"] == c) & (slots["method"] == method)]
+            non = s[s["variational_operators"] == "no"]["ve_gap"]
+            vals = [g[g["operator"] == op][col].sum() / len(seeds)
+                    for col in ("chargers", "ve_chargers") for op in ("A", "B")]
+            print(f"| {c} | {method} | {vals[0]:.0f} | {vals[1]:.0f} | {vals[2]:.0f} | "
+                  f"{vals[3]:.0f} | {non.mean():.2f} |")
+    print(f"\nseeds: {[int(s) for s in seeds]}; sums per day are means over the seeds")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

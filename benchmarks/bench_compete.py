@@ -42,6 +42,11 @@ from ridecharge.compete import random_compete_instance, solve_compete_slot
 
 SECTION = "## Competing operators: slot cost as K and the fleet grow"
 PNG = Path(__file__).resolve().parent / "compete_growth.png"
+READING = ("Reading: at small sizes the time is mostly fixed per-call cost (K + 1 HiGHS LPs per "
+           "slot, two `gnep.verify` calls, Python set-up of the games) and noise of the shared "
+           "machine, so the curves are not monotone there; at the large end `verify` grows about "
+           "linearly in the number of EVs (exponents near 1) and `solve` sublinearly. A day "
+           "solves about 1 000 slots.")
 
 
 def _instance(seed: int, k: int, m: int) -> object:
@@ -147,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
             "Medians over the instances; ratios against the baseline.",
             "",
             *lines, "", "Fitted exponents (least squares on log-log):", "", *fit_lines, "",
+            READING, "",
             f"Plot: `benchmarks/{PNG.name}`.", ""])
         write_section(SECTION, text)
     return 0

@@ -155,3 +155,19 @@ def test_a_tied_ve_keeps_the_points_allocation() -> None:
     assert res.capacity_by_operator.tolist() == [[0], [1]]
     assert res.variational_operators == "yes"
     assert res.ve_capacity_by_operator.tolist() == [[0], [1]]
+
+
+def test_one_operator_on_real_slots_of_a_day() -> None:
+    from ridecharge.scenario import paper_scenario
+    from ridecharge.simulation import Simulation
+
+    seen: list[tuple[object, object]] = []
+    sim = Simulation(paper_scenario("case1", start_minute=600, end_minute=660, seed=2),
+                     on_slot=lambda minute, inst, res: seen.append((inst, res)))
+    sim.run()
+    assert len(seen) > 30
+    for inst, ref in seen:
+        got = solve_compete_slot(CompeteInstance((inst,)), certificate="fast",  # type: ignore[arg-type]
+                                 compare=False).operators[0]
+        assert np.array_equal(got.x, ref.x) and np.array_equal(got.y, ref.y)  # type: ignore[attr-defined]
+        assert (got.status, got.nit, got.certified) == (ref.status, ref.nit, ref.certified)  # type: ignore[attr-defined]

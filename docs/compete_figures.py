@@ -3,7 +3,9 @@
 Usage (from the repository root)::
 
     ridecharge compete --seeds 0 1 2 --out runs/compete
-    python docs/compete_figures.py --runs runs/compete
+    ridecharge compete --seeds 0 1 2 --chargers unlimited --methods gauss-seidel \\
+        --certificate fast --out runs/compete-unlimited
+    python docs/compete_figures.py --runs runs/compete --unlimited runs/compete-unlimited
 
 Writes ``docs/compete_figures/*.png`` (committed: ``docs/figures/`` is
 regenerated whole by ``docs/gen_figures.py`` at every site build) and prints
@@ -61,6 +63,8 @@ def _charger_shares(slots: pd.DataFrame) -> pd.DataFrame:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default="runs/compete", help="a 'ridecharge compete' folder")
+    parser.add_argument("--unlimited", help="optional: a 'ridecharge compete --chargers "
+                                            "unlimited' folder, for the reference table")
     args = parser.parse_args(argv)
     import matplotlib
 
@@ -164,40 +168,80 @@ def main(argv: list[str] | None = None) -> int:
     _save(fig, "schemes.png")
 
     # -- tables ----------------------------------------------------------------------------
-    print("| config | scheme | QoS all [%] | PL all [%] | served A | served B | joint slots "
-          "| certified | VE yes | VE no | unequal prices | schemes differ | Jacobi conflicts |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    n_seeds = len(seeds)
+    per = table[table["operator"] != "all"]
+
+    def served(c: str, method: str, op: str) -> str:
+        g = per[(per["config"] == c) & (per["method"] == method) & (per["operator"] == op)]
+        return f"{g['rides_served'].mean():.0f} ({g['qos_percent'].mean():.1f} %)" if len(g) else "–"
+
+    print("Q1. Means over the seeds (QoS and PL of all operators together; served rides and "
+          "the operator's own QoS):\n")
+    print("| config | scheme | QoS [%] | PL [%] | served by A | served by B |")
+    print("|---|---|---:|---:|---:|---:|")
     for c in CONFIGS:
         for method in METHODS:
             a = allrows[(allrows["config"] == c) & (allrows["method"] == method)]
-            per = table[(table["config"] == c) & (table["method"] == method)]
-            sa = per[per["operator"] == "A"]["rides_served"].mean()
-            sb = per[per["operator"] == "B"]["rides_served"]
-            g = slots[(slots["config"] == c) & (slots["method"] == method)]
-            gj = g[g["n_operators"] > 1]
-            sb_text = f"{sb.mean():.0f}" if len(sb) else "–"
             print(f"| {c} | {method} | {a['qos_percent'].mean():.1f} | "
-                  f"{a['pl_percent'].mean():.1f} | {sa:.0f} | {sb_text} | ", end="")
-            print(f"{len(g) / len(seeds):.0f} | {100 * g['certified'].mean():.1f}% | "
-                  f"{(g['variational_operators'] == 'yes').sum()} | "
-                  f"{(g['variational_operators'] == 'no').sum()} | "
-                  f"{int((~gj['prices_equal'].astype(bool)).sum())} | "
-                  f"{int((g['schemes_agree'] == False).sum())} | "  # noqa: E712
-                  f"{int((g['status_jacobi'] == 'conflict').sum())} |")
-    print()
-    print("| config | scheme | chargers to A | to B | at the VE: A | B | mean VE gap of "
-          "non-VE slots [cost units] |")
-    print("|---|---|---:|---:|---:|---:|---:|")
+                  f"{a['pl_percent'].mean():.1f} | {served(c, method, 'A')} | "
+                  f"{served(c, method, 'B')} |")
+    if args.unlimited:
+        unl = pd.read_csv(Path(args.unlimited) / "compete.csv")
+        ua = unl[unl["operator"] == "all"]
+        print("\nThe same with unlimited chargers (Gauss–Seidel):\n")
+        print("| config | QoS [%] | PL [%] |")
+        print("|---|---:|---:|")
+        for c in CONFIGS:
+            g = ua[ua["config"] == c]
+            print(f"| {c} | {g['qos_percent'].mean():.1f} | {g['pl_percent'].mean():.1f} |")
+
+    print("\nQ2. Slots with both operators in the game (per day, means over the seeds):\n")
+    print("| config | scheme | slots | not variational | of which A holds more chargers "
+          "than at the VE | fewer | chargers A : B dispatched | at the VE | mean VE gap "
+          "[cost units] | unequal prices, VE slots | unequal prices, non-VE slots |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for c in ("two-50", "two-100"):
         for method in METHODS:
-            g = shares[(shares["config"] == c) & (shares["method"] == method)]
-            s = slots[(slots["config"] == c) & (slots["method"] == method)]
-            non = s[s["variational_operators"] == "no"]["ve_gap"]
-            vals = [g[g["operator"] == op][col].sum() / len(seeds)
+            g = joint[(joint["config"] == c) & (joint["method"] == method)]
+            labs = [col[len("free_"):] for col in g.columns if col.startswith("free_")]
+
+            def tot(frame: pd.DataFrame, op: str, pre: str) -> pd.Series:
+                return frame[[f"{pre}_{op}_{lab}" for lab in labs]].fillna(0).sum(axis=1)
+
+            non = g[g["variational_operators"] == "no"]
+            ve = g[g["variational_operators"] == "yes"]
+            more = (tot(non, "A", "used") > tot(non, "A", "ve_used")).mean() * 100
+            fewer = (tot(non, "A", "used") < tot(non, "A", "ve_used")).mean() * 100
+            sh = shares[(shares["config"] == c) & (shares["method"] == method)]
+            vals = [sh[sh["operator"] == op][col].sum() / n_seeds
                     for col in ("chargers", "ve_chargers") for op in ("A", "B")]
-            print(f"| {c} | {method} | {vals[0]:.0f} | {vals[1]:.0f} | {vals[2]:.0f} | "
-                  f"{vals[3]:.0f} | {non.mean():.2f} |")
-    print(f"\nseeds: {[int(s) for s in seeds]}; sums per day are means over the seeds")
+            print(f"| {c} | {method} | {len(g) / n_seeds:.0f} | "
+                  f"{len(non) / n_seeds:.1f} ({100 * len(non) / len(g):.1f} %) | "
+                  f"{more:.0f} % | {fewer:.0f} % | {vals[0]:.0f} : {vals[1]:.0f} | "
+                  f"{vals[2]:.0f} : {vals[3]:.0f} | {non['ve_gap'].mean():.2f} | "
+                  f"{100 * (~ve['prices_equal'].astype(bool)).mean():.0f} % | "
+                  f"{100 * (~non['prices_equal'].astype(bool)).mean():.0f} % |")
+
+    print("\nQ3. Both schemes on every slot of the days dispatched by Gauss–Seidel, and the "
+          "days dispatched by each (totals over the seeds):\n")
+    print("| config | slots | same point | Jacobi cycled | Jacobi conflicts | certified (GS "
+          "day) | certified (Jacobi day) | largest day QoS difference [points] | largest day "
+          "PL difference [points] |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for c in CONFIGS:
+        g = slots[(slots["config"] == c) & (slots["method"] == "gauss-seidel")]
+        gj = slots[(slots["config"] == c) & (slots["method"] == "jacobi")]
+        gs_day = allrows[(allrows["config"] == c) & (allrows["method"] == "gauss-seidel")]
+        ja_day = allrows[(allrows["config"] == c) & (allrows["method"] == "jacobi")]
+        m = gs_day.merge(ja_day, on="seed", suffixes=("_gs", "_ja"))
+        dq = (m["qos_percent_gs"] - m["qos_percent_ja"]).abs().max()
+        dp = (m["pl_percent_gs"] - m["pl_percent_ja"]).abs().max()
+        print(f"| {c} | {len(g)} | {int((g['schemes_agree'] == True).sum())} | "  # noqa: E712
+              f"{int((g['status_jacobi'] == 'cycle').sum())} | "
+              f"{int((g['status_jacobi'] == 'conflict').sum())} | "
+              f"{100 * g['certified'].mean():.2f} % | {100 * gj['certified'].mean():.2f} % | "
+              f"{dq:.2f} | {dp:.2f} |")
+    print(f"\nseeds: {[int(v) for v in seeds]}")
     return 0
 
 

@@ -20,7 +20,6 @@ folders (``ridecharge.outputs``).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -79,6 +78,12 @@ def add_compete_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", metavar="FILE.toml",
                         help="a CompeteScenario file (base scenario + [[operators]]); default: "
                              "the docs page's three configurations")
+    parser.add_argument("--configs", nargs="+", choices=tuple(QUESTION_CONFIGS),
+                        default=list(QUESTION_CONFIGS),
+                        help="which of the default configurations to run (default: all)")
+    parser.add_argument("--order", nargs="+", metavar="NAME",
+                        help="operators' order in Gauss-Seidel sweeps and in the start, by name "
+                             "(default: as listed, A first); names not in a run are skipped")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], metavar="SEED",
                         help="base scenario seeds (default: 0)")
     parser.add_argument("--methods", nargs="+", choices=SCHEMES, default=list(SCHEMES),
@@ -114,7 +119,8 @@ def _runs(args: argparse.Namespace, start: int, end: int) -> list[tuple[str, int
     out = []
     for seed in args.seeds:
         for name, cs in question_scenarios(seed, start, end, args.chargers).items():
-            out.append((name, seed, cs))
+            if name in args.configs:
+                out.append((name, seed, cs))
     return out
 
 
@@ -160,7 +166,8 @@ def compete_command(args: argparse.Namespace) -> int:
             for method in args.methods:
                 label = f"{name} {method} seed {seed}"
                 t0 = time.perf_counter()
-                day = _run_day(cs, method, args.certificate, label, args.quiet)
+                day = _run_day(cs, method, args.certificate, label, args.quiet,
+                               _order(cs, args.order))
                 elapsed = time.perf_counter() - t0
                 folder = tmp / name / method / f"seed{seed}"
                 folder.mkdir(parents=True, exist_ok=True)
@@ -172,7 +179,10 @@ def compete_command(args: argparse.Namespace) -> int:
                 counts = _slot_counts(day.slots)
                 for r in day.summary().to_dict("records"):
                     rows.append({"config": name, "method": method, "seed": seed,
-                                 "chargers": json.dumps(cs.chargers), **r, **counts,
+                                 "order": " ".join(cs.names[k] for k in (
+                                     _order(cs, args.order) or range(len(cs.names)))),
+                                 "chargers": cs.chargers if isinstance(cs.chargers, str)
+                                 else " ".join(map(str, cs.chargers)), **r, **counts,
                                  "runtime_seconds": round(elapsed, 2)})
                 if not args.quiet:
                     print(f"{label}: {elapsed:.1f} s", file=sys.stderr)
@@ -187,15 +197,23 @@ def compete_command(args: argparse.Namespace) -> int:
     return cli.EXIT_OK
 
 
+def _order(cs: CompeteScenario, names: list[str] | None) -> list[int] | None:
+    """Operator indices in the order of ``names`` (unknown names skipped), the rest after."""
+    if not names:
+        return None
+    first = [cs.names.index(n) for n in names if n in cs.names]
+    return first + [k for k in range(len(cs.names)) if k not in first]
+
+
 def _run_day(cs: CompeteScenario, method: str, certificate: str, label: str,
-             quiet: bool) -> Any:
+             quiet: bool, order: list[int] | None = None) -> Any:
     from ridecharge.compete.day import simulate_compete
 
     if quiet:
-        return simulate_compete(cs, method=method, certificate=certificate)
+        return simulate_compete(cs, method=method, certificate=certificate, order=order)
     from tqdm import tqdm
 
     with tqdm(total=cs.base.n_minutes, desc=label, unit="min", file=sys.stderr,
               dynamic_ncols=True) as bar:
-        return simulate_compete(cs, method=method, certificate=certificate,
+        return simulate_compete(cs, method=method, certificate=certificate, order=order,
                                 progress=lambda done: bar.update(1))

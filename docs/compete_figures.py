@@ -63,6 +63,8 @@ def _charger_shares(slots: pd.DataFrame) -> pd.DataFrame:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default="runs/compete", help="a 'ridecharge compete' folder")
+    parser.add_argument("--reversed", help="optional: a 'ridecharge compete --order B A "
+                                           "--methods gauss-seidel' folder (B moves first)")
     parser.add_argument("--unlimited", help="optional: a 'ridecharge compete --chargers "
                                             "unlimited' folder, for the reference table")
     args = parser.parse_args(argv)
@@ -106,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     axes[2].set_xticks(x, CONFIGS)
     axes[2].set_title("rides served per operator (Gauss–Seidel)", fontsize=10)
     axes[2].legend(fontsize=8)
-    fig.suptitle(f"case 1, sunny, built-in day, paper's chargers; seeds {seeds}", fontsize=10)
+    fig.suptitle(f"case 1, sunny, built-in day, paper's chargers; seeds {[int(v) for v in seeds]}",
+                 fontsize=10)
     fig.tight_layout()
     _save(fig, "qos_pl.png")
 
@@ -133,13 +136,23 @@ def main(argv: list[str] | None = None) -> int:
         for j, (col, what) in enumerate((("chargers", "dispatched"), ("ve_chargers", "VE"))):
             tot = g.groupby("seed")[col].sum()
             a = g[g["operator"] == "A"].set_index("seed")[col] / tot * 100
-            axes[1].bar(i + (j - 0.5) * 2 * width, a.mean(), 2 * width * 0.9,
+            axes[1].bar(1.5 * i + (j - 1) * 2 * width, a.mean(), 2 * width * 0.9,
                         color=("tab:blue", "tab:orange")[j], label=what if i == 0 else None)
-            axes[1].plot(np.full(len(a), i + (j - 0.5) * 2 * width), a, "k.", ms=4)
+            axes[1].plot(np.full(len(a), 1.5 * i + (j - 1) * 2 * width), a, "k.", ms=4)
+    rev_slots = _slots(Path(args.reversed)) if args.reversed else None
+    if rev_slots is not None:
+        rev_shares = _charger_shares(rev_slots)
+        for i, c in enumerate(("two-50", "two-100")):
+            g = rev_shares[rev_shares["config"] == c]
+            tot = g.groupby("seed")["chargers"].sum()
+            a = g[g["operator"] == "A"].set_index("seed")["chargers"] / tot * 100
+            axes[1].bar(1.5 * i + 2 * width, a.mean(), 2 * width * 0.9, color="tab:green",
+                        label="dispatched, B moves first" if i == 0 else None)
+            axes[1].plot(np.full(len(a), 1.5 * i + 2 * width), a, "k.", ms=4)
     axes[1].axhline(50, color="gray", lw=0.8, ls="--")
-    axes[1].set_xticks([0, 1], ["two-50", "two-100"])
+    axes[1].set_xticks([0, 1.5], ["two-50", "two-100"])
     axes[1].set_ylabel("operator A's share of the chargers [%]")
-    axes[1].set_title("Gauss–Seidel (A moves first) vs the VE", fontsize=10)
+    axes[1].set_title("chargers over the day: Gauss–Seidel (A first) vs the VE", fontsize=10)
     axes[1].legend(fontsize=8)
     fig.tight_layout()
     _save(fig, "variational.png")
@@ -197,15 +210,17 @@ def main(argv: list[str] | None = None) -> int:
 
     print("\nQ2. Slots with both operators in the game (per day, means over the seeds):\n")
     print("| config | scheme | slots | not variational | of which A holds more chargers "
-          "than at the VE | fewer | chargers A : B dispatched | at the VE | mean VE gap "
-          "[cost units] | unequal prices, VE slots | unequal prices, non-VE slots |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "than at the VE | fewer | chargers A : B dispatched | at the VE | median VE gap "
+          "[cost units] | VE gap > M/2 | unequal prices, VE slots | unequal prices, non-VE "
+          "slots |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for c in ("two-50", "two-100"):
         for method in METHODS:
             g = joint[(joint["config"] == c) & (joint["method"] == method)]
             labs = [col[len("free_"):] for col in g.columns if col.startswith("free_")]
 
-            def tot(frame: pd.DataFrame, op: str, pre: str) -> pd.Series:
+            def tot(frame: pd.DataFrame, op: str, pre: str,
+                    labs: list[str] = labs) -> pd.Series:
                 return frame[[f"{pre}_{op}_{lab}" for lab in labs]].fillna(0).sum(axis=1)
 
             non = g[g["variational_operators"] == "no"]
@@ -218,9 +233,36 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {c} | {method} | {len(g) / n_seeds:.0f} | "
                   f"{len(non) / n_seeds:.1f} ({100 * len(non) / len(g):.1f} %) | "
                   f"{more:.0f} % | {fewer:.0f} % | {vals[0]:.0f} : {vals[1]:.0f} | "
-                  f"{vals[2]:.0f} : {vals[3]:.0f} | {non['ve_gap'].mean():.2f} | "
+                  f"{vals[2]:.0f} : {vals[3]:.0f} | {non['ve_gap'].median():.2f} | "
+                  f"{int((non['ve_gap'] > non['big_m'] / 2).sum())} | "
                   f"{100 * (~ve['prices_equal'].astype(bool)).mean():.0f} % | "
                   f"{100 * (~non['prices_equal'].astype(bool)).mean():.0f} % |")
+
+    if rev_slots is not None:
+        rev = pd.read_csv(Path(args.reversed) / "compete.csv")
+        rev_shares = _charger_shares(rev_slots)
+        print("\nGauss–Seidel with B moving first (means over the seeds):\n")
+        print("| config | served by A | served by B | chargers A : B | not variational | "
+              "of which B holds more chargers than at the VE | fewer | VE gap > M/2 |")
+        print("|---|---:|---:|---:|---:|---:|---:|---:|")
+        for c in ("two-50", "two-100"):
+            r = rev[rev["config"] == c]
+            g = rev_slots[(rev_slots["config"] == c) & (rev_slots["n_operators"] > 1)]
+            labs = [col[len("free_"):] for col in g.columns if col.startswith("free_")]
+            non = g[g["variational_operators"] == "no"]
+            b_now = non[[f"used_B_{lab}" for lab in labs]].sum(axis=1)
+            b_ve = non[[f"ve_used_B_{lab}" for lab in labs]].sum(axis=1)
+            sh = rev_shares[rev_shares["config"] == c]
+            ca, cb = (sh[sh["operator"] == op]["chargers"].sum() / n_seeds for op in ("A", "B"))
+
+            def cell(op: str, r: pd.DataFrame = r) -> str:
+                q = r[r["operator"] == op]
+                return f"{q['rides_served'].mean():.0f} ({q['qos_percent'].mean():.1f} %)"
+
+            print(f"| {c} | {cell('A')} | {cell('B')} | {ca:.0f} : {cb:.0f} | "
+                  f"{len(non) / n_seeds:.1f} ({100 * len(non) / len(g):.1f} %) | "
+                  f"{100 * (b_now > b_ve).mean():.0f} % | {100 * (b_now < b_ve).mean():.0f} % | "
+                  f"{int((non['ve_gap'] > non['big_m'] / 2).sum())} |")
 
     print("\nQ3. Both schemes on every slot of the days dispatched by Gauss–Seidel, and the "
           "days dispatched by each (totals over the seeds):\n")
@@ -241,6 +283,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{int((g['status_jacobi'] == 'conflict').sum())} | "
               f"{100 * g['certified'].mean():.2f} % | {100 * gj['certified'].mean():.2f} % | "
               f"{dq:.2f} | {dp:.2f} |")
+    every = slots if rev_slots is None else pd.concat([slots, rev_slots], ignore_index=True)
+    yes_gap = every[every["variational_operators"] == "yes"]["ve_gap"].abs().max()
+    no_gap = every[every["variational_operators"] == "no"]["ve_gap"].min()
+    print(f"\nVE gap over every run: at most {yes_gap:.3g} on the variational slots, at least "
+          f"{no_gap:.3g} on the others")
     print(f"\nseeds: {[int(v) for v in seeds]}")
     return 0
 

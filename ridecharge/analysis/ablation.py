@@ -162,12 +162,12 @@ def ablation_run(spec: RunSpec) -> dict[str, Any]:
         (as :func:`ridecharge.analysis.sweep.simulate_run`) and the
         :data:`SLOT_STAT_COLUMNS`.
     """
-    from ridecharge.analysis.sweep import _flatten
+    from ridecharge.analysis.sweep import flat_summary
     from ridecharge.simulation import simulate
 
     stats = SlotStats()
     result = simulate(spec.scenario(), on_slot=stats)
-    return {**_flatten(result.summary()), **stats.to_dict()}
+    return {**flat_summary(result.summary()), **stats.to_dict()}
 
 
 def ablation_grid(
@@ -267,7 +267,8 @@ def build_ablation(
     frame = frame[frame["variant"].notna()]
     rows = []
     order = list(variants)
-    for (case, willingness), cell_all in frame.groupby(["case", "willingness"], sort=True):
+    for (case, _), cell_all in frame.groupby(["case", "willingness"], sort=True):
+        willingness = float(cell_all["willingness"].iloc[0])  # the group's key, as a float
         base = cell_all[cell_all["variant"] == "paper"].set_index("replicate")
         for name in order:
             cell = cell_all[cell_all["variant"] == name].set_index("replicate")
@@ -284,7 +285,7 @@ def build_ablation(
                 return float(cell[column].sum()) / slots if slots else math.nan
 
             rows.append({
-                "case": case, "willingness": float(willingness), "variant": name,
+                "case": case, "willingness": willingness, "variant": name,
                 "n": len(cell),
                 "qos": qos.mean, "qos_ci": qos.half_width, "pl": pl.mean, "pl_ci": pl.half_width,
                 "dqos": dq.mean, "dqos_ci": dq.half_width, "dpl": dp.mean, "dpl_ci": dp.half_width,
@@ -319,14 +320,16 @@ def to_markdown(table: pd.DataFrame, *, notes: Sequence[str] = ()) -> str:
     head = ("| case | variant | n | QoS % | PL % | ΔQoS pp | ΔPL pp | certified (paper game) % "
             "| certified (played game) % | cycle % | maxiter % | mean NI gap | mean sweeps |")
     lines = [head, "|" + "---|" * 13]
-    for row in table.itertuples(index=False):
-        case = row.case if row.case != "case2" else f"case2 ({100 * row.willingness:.0f} %)"
+    for row in table.to_dict("records"):
+        case = row["case"] if row["case"] != "case2" else \
+            f"case2 ({100 * row['willingness']:.0f} %)"
         lines.append(
-            f"| {case} | {row.variant} | {row.n} | {_pct(row.qos, row.qos_ci)} "
-            f"| {_pct(row.pl, row.pl_ci)} | {_pct(row.dqos, row.dqos_ci, 2)} "
-            f"| {_pct(row.dpl, row.dpl_ci, 2)} | {_pct(row.certified, math.nan)} "
-            f"| {_pct(row.played_certified, math.nan)} | {_pct(row.cycle, math.nan)} "
-            f"| {_pct(row.maxiter, math.nan)} | {row.ni_gap_mean:.3g} | {row.nit_mean:.2f} |")
+            f"| {case} | {row['variant']} | {row['n']} | {_pct(row['qos'], row['qos_ci'])} "
+            f"| {_pct(row['pl'], row['pl_ci'])} | {_pct(row['dqos'], row['dqos_ci'], 2)} "
+            f"| {_pct(row['dpl'], row['dpl_ci'], 2)} | {_pct(row['certified'], math.nan)} "
+            f"| {_pct(row['played_certified'], math.nan)} | {_pct(row['cycle'], math.nan)} "
+            f"| {_pct(row['maxiter'], math.nan)} | {row['ni_gap_mean']:.3g} "
+            f"| {row['nit_mean']:.2f} |")
     text = "\n".join(lines) + "\n"
     if notes:
         text += "\n" + "\n".join(f"- {n}" for n in notes) + "\n"

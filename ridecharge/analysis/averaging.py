@@ -370,7 +370,8 @@ def summarize_runs(
         fleet = float(sub["n_evs"].max()) if "n_evs" in sub and len(sub) else math.inf
         row: dict[str, Any] = {"label": label, "n_seeds": len(present)}
         for column, _, scale in metrics:
-            values = (scale * sub[column].astype(float)) if column in sub else []
+            values: pd.Series | list[float] = (
+                scale * sub[column].astype(float) if column in sub else [])
             ci = mean_ci(values, confidence, bounds=metric_bounds(column, fleet), min_seeds=0)
             row[f"{column}_mean"] = ci.mean
             row[f"{column}_half_width"] = ci.half_width

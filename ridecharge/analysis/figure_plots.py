@@ -461,12 +461,12 @@ def plot_match(summary: pd.DataFrame, x: str, *, reference: str = "fossil fleet"
         names = {"bau": "BAU", "case1": "case 1", "case2": "case 2"}
         _errorbar(ax, scale * sub["x"].to_numpy(float), sub, "qos",
                   names.get(str(case), str(case)), color=f"C{k}")  # fmt: skip
-    for k, row in enumerate(summary[summary["reference"].astype(bool)].itertuples(index=False)):
-        color = "black" if row.label == reference else f"C{k + 5}"
-        ax.axhline(row.qos_mean, color=color, lw=1.2, ls="--", label=row.label)
-        half = row.qos_half_width
-        low = getattr(row, "qos_low", row.qos_mean - half)
-        high = getattr(row, "qos_high", row.qos_mean + half)
+    for k, row in enumerate(summary[summary["reference"].astype(bool)].to_dict("records")):
+        color = "black" if row["label"] == reference else f"C{k + 5}"
+        mean, half = row["qos_mean"], row["qos_half_width"]
+        ax.axhline(mean, color=color, lw=1.2, ls="--", label=row["label"])
+        low = row.get("qos_low", mean - half)
+        high = row.get("qos_high", mean + half)
         if math.isfinite(low) and math.isfinite(high):
             ax.axhspan(low, high, color=color, alpha=0.12, lw=0)
     ax.set_xlabel("Fleet size [EVs]" if x == "n_evs" else "Willingness to share [%]")

@@ -303,7 +303,7 @@ def _day_caption(what: str) -> str:
 def default_figures(
     *,
     fleet_sizes: Sequence[int] = tuple(range(100, 151, 5)),
-    willingness_grid: Sequence[float] = tuple(round(0.1 * k, 1) for k in range(11)),
+    willingness_grid: Sequence[float] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0),
     versus_willingness: Sequence[float] = (0.0, 0.25, 0.5, 0.75, 1.0),
 ) -> tuple[FigureSpec, ...]:
     """The figure list of the paper (see the module docstring), with sweep grids.

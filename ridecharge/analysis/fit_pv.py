@@ -54,12 +54,14 @@ BELL_LOWER = (4.0, 16.0, 0.3)
 BELL_UPPER = (9.0, 22.0, 4.0)
 
 
-def _profile(bell: Sequence[float], windows: np.ndarray) -> np.ndarray:
-    spec = ParametricProfile(*bell, windows=tuple(Window(*w) for w in np.reshape(windows, (-1, 3))))
+def _profile(bell: Sequence[float] | np.ndarray, windows: np.ndarray) -> np.ndarray:
+    sunrise, sunset, exponent = (float(v) for v in bell)
+    spec = ParametricProfile(sunrise, sunset, exponent,
+                             windows=tuple(Window(*w) for w in np.reshape(windows, (-1, 3))))
     return spec.bell() * spec.modulation()
 
 
-def _normalized(bell: Sequence[float], windows: np.ndarray) -> np.ndarray:
+def _normalized(bell: Sequence[float] | np.ndarray, windows: np.ndarray) -> np.ndarray:
     raw = _profile(bell, windows)
     return raw / raw.max()
 

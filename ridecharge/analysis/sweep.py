@@ -117,6 +117,7 @@ __all__ = [
     "check_inputs",
     "derive_seed",
     "file_sha256",
+    "flat_summary",
     "load_failures",
     "load_results",
     "load_spec_demand",
@@ -575,8 +576,20 @@ def make_grid(
 
 
 # --------------------------------------------------------------------- run function
-def _flatten(summary: Mapping[str, Any]) -> dict[str, Any]:
-    """Flat scalar row: nested dicts become ``<name>_<key>`` columns, None -> nan."""
+def flat_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """A run's summary as one flat row of scalars, the way sweeps store it.
+
+    Parameters
+    ----------
+    summary : mapping
+        :meth:`ridecharge.simulation.SimulationResult.summary`.
+
+    Returns
+    -------
+    dict
+        Nested mappings become ``<name>_<key>`` columns (``pl_by_station``
+        becomes ``pl_station_<label>``); ``None`` becomes nan.
+    """
     out: dict[str, Any] = {}
     for key, value in summary.items():
         if isinstance(value, Mapping):
@@ -619,7 +632,7 @@ def simulate_run(spec: RunSpec, *, keep_series: bool = False) -> tuple[dict[str,
     if spec.demand is not None:
         demand, _ = load_spec_demand(spec, scenario)
     result = simulate(scenario, demand=demand)
-    return _flatten(result.summary()), (result.series if keep_series else None)
+    return flat_summary(result.summary()), (result.series if keep_series else None)
 
 
 def load_spec_demand(spec: RunSpec, scenario: Any = None) -> tuple[Any, dict[str, Any]]:

@@ -265,7 +265,7 @@ def build_table(
     groups: dict[tuple[str, str, float], list[int]] = {}
     for i, key in enumerate(keys):
         groups.setdefault(key, []).append(i)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for config in configs:
         idx = groups.get(config.key, [])
         sub = results.iloc[idx]
@@ -340,12 +340,12 @@ def to_markdown(table: pd.DataFrame, *, notes: Sequence[str] = ()) -> str:
         f"| PL ours [%] | PL {PUBLISHED_LABEL} [%] | seeds |",
         "|---|---:|---:|---:|---:|---:|",
     ]
-    for row in table.itertuples(index=False):
+    for row in table.to_dict("records"):
         lines.append(
-            f"| {row.config} | {_cell(row.qos_mean, row.qos_half_width)} "
-            f"| {_published_cell(row.qos_published)} "
-            f"| {_cell(row.pl_mean, row.pl_half_width)} "
-            f"| {_published_cell(row.pl_published)} | {row.n_seeds} |"
+            f"| {row['config']} | {_cell(row['qos_mean'], row['qos_half_width'])} "
+            f"| {_published_cell(row['qos_published'])} "
+            f"| {_cell(row['pl_mean'], row['pl_half_width'])} "
+            f"| {_published_cell(row['pl_published'])} | {row['n_seeds']} |"
         )
     return "\n".join(lines) + "\n"
 

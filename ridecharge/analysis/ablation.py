@@ -52,9 +52,11 @@ from ridecharge.analysis.commands import (
     run_command,
     run_main,
     sweep_options,
+    write_csv_atomic,
+    write_text_atomic,
 )
-from ridecharge.analysis.sweep import RunSpec, load_results, make_grid, run_sweep
-from ridecharge.analysis.table import mean_ci
+from ridecharge.analysis.stats import format_interval, mean_ci
+from ridecharge.analysis.sweep import RunSpec, check_n_seeds, load_results, make_grid, run_sweep
 from ridecharge.scenario import AUTHORS_CODE
 
 __all__ = [
@@ -210,8 +212,7 @@ def ablation_grid(
     ValueError
         If ``n_seeds < 1``.
     """
-    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
-        raise ValueError(f"n_seeds = {n_seeds!r} is invalid: expected an integer >= 1.")
+    check_n_seeds(n_seeds)
     variants = VARIANTS if variants is None else variants
     specs: list[RunSpec] = []
     for case, willingness in cases:
@@ -300,11 +301,8 @@ def build_ablation(
 
 
 def _pct(mean: float, half: float, digits: int = 1) -> str:
-    if not math.isfinite(mean):
-        return "n/a"
-    if not math.isfinite(half):
-        return f"{100 * mean:.{digits}f}"
-    return f"{100 * mean:.{digits}f} ± {100 * half:.{digits}f}"
+    """A share printed in % (``± half-width`` when there is one)."""
+    return format_interval(mean, half, digits, scale=100.0, missing="n/a")
 
 
 def to_markdown(table: pd.DataFrame, *, notes: Sequence[str] = ()) -> str:
@@ -388,10 +386,8 @@ def _ablation_command(args: argparse.Namespace) -> int:
     ]
     if failed:
         notes.append(f"{len(failed)} runs failed and are left out ({results_dir / 'failed'}).")
-    md = out / "ablation.md"
-    md.write_text(to_markdown(table, notes=notes), encoding="utf-8")
-    csv = out / "ablation.csv"
-    table.to_csv(csv, index=False, float_format="%.6g")
+    md = write_text_atomic(out / "ablation.md", to_markdown(table, notes=notes))
+    csv = write_csv_atomic(out / "ablation.csv", table)
     print(f"ran {report.completed} runs, skipped {report.skipped} finished, {len(failed)} "
           f"failed in {report.elapsed_s:.1f} s; wrote {md} and {csv}", file=sys.stderr)
     return 1 if failed else 0

@@ -26,9 +26,13 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ridecharge.analysis.sweep import RunSpec, SweepInputError, load_failures
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
 
 __all__ = [
     "CONFIDENCE_HELP",
@@ -47,7 +51,9 @@ __all__ = [
     "resolve_demand",
     "run_command",
     "run_main",
+    "save_png",
     "sweep_options",
+    "write_csv_atomic",
     "write_text_atomic",
 ]
 
@@ -502,4 +508,38 @@ def write_text_atomic(path: Path, text: str) -> Path:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
+    return path
+
+
+def write_csv_atomic(path: Path, frame: pd.DataFrame) -> Path:
+    """Write a table as CSV (no index, 6 significant digits) via :func:`write_text_atomic`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    return write_text_atomic(path, frame.to_csv(index=False, float_format="%.6g"))
+
+
+def save_png(fig: Figure, path: str | Path, *, dpi: int = 110) -> Path:
+    """Write a figure as PNG (atomically: a reader never sees a partial file).
+
+    Parameters
+    ----------
+    fig : Figure
+    path : str or Path
+        Target file (its folder is created).
+    dpi : int
+        Resolution [dots per inch].
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, format="png", dpi=dpi)
+    tmp.replace(path)
     return path

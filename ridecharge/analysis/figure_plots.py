@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,6 +22,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MultipleLocator
 
 from ridecharge.analysis.averaging import AveragedSeries
+
+# save_png writes every PNG of the experiments; it lives with the other atomic writers.
+from ridecharge.analysis.commands import save_png
 
 # Private helpers of ridecharge.plots, reused so both modules draw the same clock axis.
 from ridecharge.plots import _clock_axis, station_labels
@@ -128,27 +130,9 @@ def _has(avg: AveragedSeries, column: str) -> bool:
     return column in avg.mean.columns
 
 
-def save_png(fig: Figure, path: str | Path, *, dpi: int = 110) -> Path:
-    """Write a figure as PNG (atomically: a reader never sees a partial file).
-
-    Parameters
-    ----------
-    fig : Figure
-    path : str or Path
-        Target file (its folder is created).
-    dpi : int
-        Resolution [dots per inch].
-
-    Returns
-    -------
-    Path
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, format="png", dpi=dpi)
-    tmp.replace(path)
-    return path
+def _check_not_empty(averaged: Mapping[str, AveragedSeries]) -> None:
+    if not averaged:
+        raise ValueError("averaged is empty: give at least one configuration.")
 
 
 def plot_day_panels(averaged: Mapping[str, AveragedSeries], rows: Sequence[str], *,
@@ -179,8 +163,7 @@ def plot_day_panels(averaged: Mapping[str, AveragedSeries], rows: Sequence[str],
     ValueError
         If ``averaged`` is empty or a row is unknown.
     """
-    if not averaged:
-        raise ValueError("averaged is empty: give at least one configuration.")
+    _check_not_empty(averaged)
     bad = [r for r in rows if r not in DAY_ROWS]
     if bad:
         raise ValueError(f"unknown rows {bad}: choose from {DAY_ROWS}.")
@@ -266,8 +249,7 @@ def plot_stations(averaged: Mapping[str, AveragedSeries], *, title: str = "") ->
     ValueError
         If ``averaged`` is empty or has no station columns.
     """
-    if not averaged:
-        raise ValueError("averaged is empty: give at least one configuration.")
+    _check_not_empty(averaged)
     first = next(iter(averaged.values()))
     labels = station_labels(first.mean)
     if not labels:
@@ -389,8 +371,7 @@ def plot_fast_charging(averaged: Mapping[str, AveragedSeries], summary: pd.DataF
     ValueError
         If ``averaged`` is empty.
     """
-    if not averaged:
-        raise ValueError("averaged is empty: give at least one configuration.")
+    _check_not_empty(averaged)
     fig = Figure(figsize=(11.0, 3.8), layout="constrained")
     FigureCanvasAgg(fig)
     ax_p, ax_b = fig.subplots(1, 2, width_ratios=[1.8, 1.0])

@@ -125,6 +125,7 @@ from ridecharge.analysis.stats import few_seeds_as_messages
 from ridecharge.analysis.sweep import (
     RunSpec,
     SweepReport,
+    check_n_seeds,
     load_failures,
     load_results,
     run_sweep,
@@ -204,8 +205,7 @@ def figure_grid(
     gnep.exceptions.InvalidInputError
         If an override is invalid.
     """
-    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
-        raise ValueError(f"n_seeds = {n_seeds!r} is invalid: expected an integer >= 1.")
+    check_n_seeds(n_seeds)
     unique: dict[str, RunSpec] = {}
     groups: dict[tuple[str, str], list[str]] = {}
     for fig in figures:

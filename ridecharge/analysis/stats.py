@@ -39,6 +39,7 @@ __all__ = [
     "MeanCI",
     "clip_interval",
     "few_seeds_as_messages",
+    "format_interval",
     "mean_ci",
     "t_half_width",
     "warn_few_seeds",
@@ -245,6 +246,39 @@ def mean_ci(values: Iterable[float], confidence: float = 0.95, *,
     low, high = clip_interval(mean - half, mean + half, lo_hi)
     clipped = bool(low != mean - half or high != mean + half)
     return MeanCI(mean, half, float(low), float(high), n, std, level, clipped)
+
+
+def format_interval(mean: float, half_width: float, digits: int = 2, *, scale: float = 1.0,
+                    missing: str = "not run") -> str:
+    """A table cell ``mean ± half-width``, as every Markdown table of the experiments prints it.
+
+    Parameters
+    ----------
+    mean, half_width : float
+        From :class:`MeanCI` (in the quantity's unit).
+    digits : int
+        Decimals of both numbers.
+    scale : float
+        Factor applied to both first (``100`` prints a fraction in %).
+    missing : str
+        The cell when ``mean`` is not finite (no finished run).
+
+    Returns
+    -------
+    str
+        ``missing``; the mean alone when the half-width is not finite (one
+        seed); else ``"<mean> ± <half>"``.
+
+    Examples
+    --------
+    >>> format_interval(0.9512, 0.0123, 1, scale=100)
+    '95.1 ± 1.2'
+    """
+    if not math.isfinite(mean):
+        return missing
+    if not math.isfinite(half_width):
+        return f"{scale * mean:.{digits}f}"
+    return f"{scale * mean:.{digits}f} ± {scale * half_width:.{digits}f}"
 
 
 @contextlib.contextmanager

@@ -28,7 +28,7 @@ from ridecharge.demand import SAMPLING_METHODS
 from ridecharge.inputs import check_window
 from ridecharge.scenario import CASES, WEATHERS, paper_scenario
 
-__all__ = ["SPEC_COLUMNS", "RunSpec", "derive_seed", "file_sha256", "make_grid"]
+__all__ = ["SPEC_COLUMNS", "RunSpec", "check_n_seeds", "derive_seed", "file_sha256", "make_grid"]
 
 #: Columns that describe the run in every row of :func:`load_results`.
 SPEC_COLUMNS: tuple[str, ...] = (
@@ -366,6 +366,29 @@ def _as_tuple(name: str, values: Any) -> tuple[Any, ...]:
     if not out:
         raise ValueError(f"{name} = {values!r} is invalid: give at least one value.")
     return out
+
+
+def check_n_seeds(n_seeds: int) -> int:
+    """Check the replicates per configuration that a grid builder was given.
+
+    Parameters
+    ----------
+    n_seeds : int
+        Replicates per configuration.
+
+    Returns
+    -------
+    int
+        ``n_seeds``.
+
+    Raises
+    ------
+    ValueError
+        Unless ``n_seeds`` is an integer ``>= 1`` (a bool is not a count).
+    """
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
+        raise ValueError(f"n_seeds = {n_seeds!r} is invalid: expected an integer >= 1.")
+    return n_seeds
 
 
 def make_grid(

@@ -52,11 +52,19 @@ from ridecharge.analysis.commands import (
     resolve_demand,
     run_command,
     run_main,
+    save_png,
     sweep_options,
+    write_csv_atomic,
     write_text_atomic,
 )
-from ridecharge.analysis.stats import MeanCI, few_seeds_as_messages, mean_ci, warn_few_seeds
-from ridecharge.analysis.sweep import RunSpec, load_results, make_grid, run_sweep
+from ridecharge.analysis.stats import (
+    MeanCI,
+    few_seeds_as_messages,
+    format_interval,
+    mean_ci,
+    warn_few_seeds,
+)
+from ridecharge.analysis.sweep import RunSpec, check_n_seeds, load_results, make_grid, run_sweep
 
 __all__ = [
     "PERCENT_RANGE",
@@ -205,8 +213,7 @@ def table_grid(
     gnep.exceptions.InvalidInputError
         If an override is invalid.
     """
-    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
-        raise ValueError(f"n_seeds = {n_seeds!r} is invalid: expected an integer >= 1.")
+    check_n_seeds(n_seeds)
     specs: list[RunSpec] = []
     for config in configs:
         specs += make_grid(config.case, config.weather, config.willingness, fleet_size,
@@ -293,15 +300,6 @@ def build_table(
     return table
 
 
-def _cell(mean: float, half: float) -> str:
-    if not math.isfinite(mean):
-        return "not run"
-    # Two decimals: with 100 seeds the half-widths are often below 0.1 points.
-    if not math.isfinite(half):
-        return f"{mean:.2f}"
-    return f"{mean:.2f} ± {half:.2f}"
-
-
 def _published_cell(value: float) -> str:
     return "—" if not math.isfinite(value) else f"{value:.1f}"
 
@@ -340,11 +338,12 @@ def to_markdown(table: pd.DataFrame, *, notes: Sequence[str] = ()) -> str:
         f"| PL ours [%] | PL {PUBLISHED_LABEL} [%] | seeds |",
         "|---|---:|---:|---:|---:|---:|",
     ]
+    # Two decimals: with 100 seeds the half-widths are often below 0.1 points.
     for row in table.to_dict("records"):
         lines.append(
-            f"| {row['config']} | {_cell(row['qos_mean'], row['qos_half_width'])} "
+            f"| {row['config']} | {format_interval(row['qos_mean'], row['qos_half_width'], 2)} "
             f"| {_published_cell(row['qos_published'])} "
-            f"| {_cell(row['pl_mean'], row['pl_half_width'])} "
+            f"| {format_interval(row['pl_mean'], row['pl_half_width'], 2)} "
             f"| {_published_cell(row['pl_published'])} | {row['n_seeds']} |"
         )
     return "\n".join(lines) + "\n"
@@ -417,8 +416,7 @@ def to_csv(table: pd.DataFrame, path: str | Path) -> Path:
     -------
     Path
     """
-    path = Path(path)
-    return write_text_atomic(path, table.to_csv(index=False, float_format="%.6g"))
+    return write_csv_atomic(Path(path), table)
 
 
 # ---------------------------------------------------------------------- command
@@ -508,10 +506,7 @@ def _table_command(args: argparse.Namespace) -> int:
                      f"(details in {results_dir / 'failed'}).")  # fmt: skip
     md = write_text_atomic(out / "table.md", to_markdown(table, notes=notes))
     csv = to_csv(table, out / "table.csv")
-    png = out / "table.png"
-    partial = png.with_name(f".{png.name}.partial")  # atomic: a reader never sees half a file
-    plot_table(table, title="Table 2: ours vs published").savefig(partial, format="png", dpi=110)
-    partial.replace(png)
+    png = save_png(plot_table(table, title="Table 2: ours vs published"), out / "table.png")
     print(f"ran {report.completed} runs, skipped {report.skipped} finished, "
           f"{len(failed_ids)} failed in {report.elapsed_s:.1f} s; wrote {md}, {csv} and {png}",
           file=sys.stderr)  # fmt: skip

@@ -69,9 +69,6 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
-
-import pandas as pd
 
 from ridecharge.analysis.commands import (
     UsageError,
@@ -84,6 +81,7 @@ from ridecharge.analysis.commands import (
     run_command,
     run_main,
     sweep_options,
+    write_csv_atomic,
     write_text_atomic,
 )
 from ridecharge.analysis.schemes.definitions import DAY_CONFIGS, REFERENCE, SCHEMES, Scheme
@@ -173,10 +171,6 @@ def add_schemes_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         quiet_help="no progress bars", after={"--workers": own})  # fmt: skip
 
 
-def _atomic_csv(path: Path, frame: pd.DataFrame) -> Path:
-    return write_text_atomic(path, frame.to_csv(index=False, float_format="%.6g"))
-
-
 def schemes_command(args: argparse.Namespace) -> int:
     """Run the scheme comparison and write ``schemes.md`` with its tables and figures.
 
@@ -238,7 +232,7 @@ def _schemes_command(args: argparse.Namespace) -> int:
     if args.stress:
         stress = compare_stress(stress_instances(args.stress, args.base_seed),
                                 maxiter=args.maxiter)  # fmt: skip
-        _atomic_csv(out / "stress.csv", stress)
+        write_csv_atomic(out / "stress.csv", stress)
         stress_table = summarize_slots(stress, by=("scheme",))
         stress_claim = paper_claim(stress)
         plain = stress[stress["scheme"] == "jacobi"]
@@ -269,10 +263,10 @@ def _schemes_command(args: argparse.Namespace) -> int:
         notes.append(f"{failed} runs failed and are left out (see the results folders' "
                      "failed/ directories).")  # fmt: skip
     plot_histograms(rows, out, stress=stress)
-    _atomic_csv(out / "slots.csv", rows)
-    _atomic_csv(out / "schemes.csv", slot_table)
+    write_csv_atomic(out / "slots.csv", rows)
+    write_csv_atomic(out / "schemes.csv", slot_table)
     if day_table is not None:
-        _atomic_csv(out / "days.csv", day_table)
+        write_csv_atomic(out / "days.csv", day_table)
     md = write_text_atomic(out / "schemes.md", to_markdown(
         slot_table, claim, day_table, stress_table, stress_claim, interleaving=interleaving,
         notes=notes))  # fmt: skip

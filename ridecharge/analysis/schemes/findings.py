@@ -10,6 +10,7 @@ import pandas as pd
 
 from ridecharge.analysis.schemes.definitions import REFERENCE
 from ridecharge.analysis.schemes.interleaving import CYCLE_KINDS
+from ridecharge.analysis.stats import format_interval
 
 __all__ = ["claim_sentence", "to_markdown"]
 
@@ -24,13 +25,6 @@ def _sci(value: float | None) -> str:
     if value is None or not math.isfinite(value):
         return "—"
     return "0" if value == 0 else f"{value:.1e}"
-
-
-def _ci(mean: float, half: float, digits: int = 2) -> str:
-    if not math.isfinite(mean):
-        return "not run"
-    return _num(mean, digits) if not math.isfinite(half) else \
-        f"{mean:.{digits}f} ± {half:.{digits}f}"
 
 
 def _slot_table_lines(table: pd.DataFrame, first: str) -> list[str]:
@@ -163,10 +157,11 @@ def to_markdown(
         for row in day_table.to_dict("records"):
             lines.append(
                 f"| {row['config']} | {row['scheme']} | {row['n_seeds']} "
-                f"| {_ci(row['qos_mean'], row['qos_half_width'])} "
-                f"| {_ci(row['dqos_mean'], row['dqos_half_width'], 3)} "
-                f"| {_ci(row['pl_mean'], row['pl_half_width'])} "
-                f"| {_ci(row['dpl_mean'], row['dpl_half_width'], 3)} | {row['slots_total']} "
+                f"| {format_interval(row['qos_mean'], row['qos_half_width'])} "
+                f"| {format_interval(row['dqos_mean'], row['dqos_half_width'], 3)} "
+                f"| {format_interval(row['pl_mean'], row['pl_half_width'])} "
+                f"| {format_interval(row['dpl_mean'], row['dpl_half_width'], 3)} "
+                f"| {row['slots_total']} "
                 f"| {row['slots_certified']} | {row['slots_cycled']} | {row['slots_maxiter']} |"
             )
         lines.append("")

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ridecharge.analysis.commands import save_png
 from ridecharge.analysis.schemes.definitions import SCHEMES, Scheme
 
 __all__ = ["plot_histograms"]
@@ -60,7 +61,7 @@ def plot_histograms(rows: pd.DataFrame, outdir: str | Path, *,
     ax.set_title("Best-response sweeps per slot (identical instances)")
     ax.legend(fontsize="small")
     paths.append(outdir / "nit_hist.png")
-    fig.savefig(paths[-1], dpi=120)
+    save_png(fig, paths[-1], dpi=120)
 
     floor = 1e-20
     sets = [("day runs", rows)] + ([("stress slots", stress)] if stress is not None
@@ -85,5 +86,5 @@ def plot_histograms(rows: pd.DataFrame, outdir: str | Path, *,
     axes[-1].set_xlabel(f"log10 NI gap of the dispatched point (gap 0 drawn at {floor:g})")
     fig.suptitle("Nikaido–Isoda gap per slot")
     paths.append(outdir / "gap_hist.png")
-    fig.savefig(paths[-1], dpi=120)
+    save_png(fig, paths[-1], dpi=120)
     return paths

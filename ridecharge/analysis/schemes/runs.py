@@ -24,7 +24,7 @@ import pandas as pd
 
 from ridecharge.analysis.schemes.definitions import DAY_CONFIGS, SCHEMES, Scheme
 from ridecharge.analysis.schemes.interleaving import crossed_start, interleaving_check
-from ridecharge.analysis.sweep import RunSpec, flat_summary, make_grid
+from ridecharge.analysis.sweep import RunSpec, check_n_seeds, flat_summary, make_grid
 from ridecharge.analysis.table import TableConfig
 
 if TYPE_CHECKING:
@@ -273,8 +273,7 @@ def comparison_grid(
     ValueError
         If ``n_seeds < 1``.
     """
-    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
-        raise ValueError(f"n_seeds = {n_seeds!r} is invalid: expected an integer >= 1.")
+    check_n_seeds(n_seeds)
     specs: list[RunSpec] = []
     for config in configs:
         specs += make_grid(config.case, config.weather, config.willingness, seeds=n_seeds,

@@ -24,6 +24,8 @@ from ridecharge.analysis.commands import (
     resolve_demand,
     run_command,
     run_main,
+    save_png,
+    write_csv_atomic,
     write_text_atomic,
 )
 from ridecharge.analysis.sweep import make_grid
@@ -219,6 +221,27 @@ def test_write_text_atomic(tmp_path: Path) -> None:
     assert write_text_atomic(path, "x\n") == path
     assert write_text_atomic(path, "é\n").read_text(encoding="utf-8") == "é\n"
     assert [p.name for p in tmp_path.iterdir()] == ["a.md"]
+
+
+def test_write_csv_atomic(tmp_path: Path) -> None:
+    import pandas as pd
+
+    frame = pd.DataFrame({"a": [1, 2], "x": [1 / 3, 1234567.0]})
+    path = write_csv_atomic(tmp_path / "t.csv", frame)
+    # no index column, 6 significant digits
+    assert path.read_text(encoding="utf-8") == "a,x\n1,0.333333\n2,1.23457e+06\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["t.csv"]
+
+
+def test_save_png_is_atomic_and_makes_the_folder(tmp_path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(1.0, 1.0))
+    FigureCanvasAgg(fig)
+    path = save_png(fig, tmp_path / "sub" / "f.png", dpi=20)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in (tmp_path / "sub").iterdir()] == ["f.png"]  # no temporary left
 
 
 class _Stop(Exception):

@@ -22,6 +22,7 @@ from ridecharge.analysis.stats import (
     FewSeedsWarning,
     clip_interval,
     few_seeds_as_messages,
+    format_interval,
     mean_ci,
     t_half_width,
     warn_few_seeds,
@@ -160,3 +161,16 @@ def test_table_command_prints_the_few_seeds_message(tmp_path: Path,
         assert main_table(argv) == 0
     assert "ridecharge table: warning: Table 2 (fewest seeds of a row): a Student-t interval " \
            "from 2 seed(s)" in capsys.readouterr().err
+
+
+def test_format_interval_cells() -> None:
+    assert format_interval(95.1234, 1.2345) == "95.12 ± 1.23"
+    # scale multiplies both numbers (a fraction printed in %)
+    assert format_interval(0.9512, 0.0123, 1, scale=100.0) == "95.1 ± 1.2"
+    assert format_interval(0.25, 0.001, 3) == "0.250 ± 0.001"
+    # one seed: no half-width, the mean alone; no run: the missing text
+    assert format_interval(95.1234, math.nan) == "95.12"
+    assert format_interval(0.5, math.inf, 1, scale=100.0) == "50.0"
+    assert format_interval(math.nan, 1.0) == "not run"
+    assert format_interval(math.nan, math.nan, missing="n/a") == "n/a"
+

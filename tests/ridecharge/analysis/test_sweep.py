@@ -20,6 +20,7 @@ from ridecharge.analysis import sweep
 from ridecharge.analysis.sweep import (
     SPEC_COLUMNS,
     RunSpec,
+    check_n_seeds,
     derive_seed,
     load_failures,
     load_results,
@@ -434,3 +435,14 @@ def test_unguarded_script_fails_fast_with_the_fix(tmp_path: Path) -> None:
     assert proc.returncode != 0
     assert "if __name__ == '__main__':" in proc.stderr.splitlines()[-1]
     assert finished_ids(tmp_path / "r") == []
+
+
+@pytest.mark.parametrize("bad", [0, -1, True, 2.0, "3", None])
+def test_check_n_seeds_rejects_what_is_not_a_count(bad: object) -> None:
+    with pytest.raises(ValueError, match=r"n_seeds = .* is invalid: expected an integer >= 1"):
+        check_n_seeds(bad)  # type: ignore[arg-type]  # the wrong types are the test
+
+
+def test_check_n_seeds_returns_a_count() -> None:
+    assert check_n_seeds(1) == 1 and check_n_seeds(100) == 100
+

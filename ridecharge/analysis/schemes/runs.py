@@ -24,8 +24,8 @@ import pandas as pd
 
 from ridecharge.analysis.schemes.definitions import DAY_CONFIGS, SCHEMES, Scheme
 from ridecharge.analysis.schemes.interleaving import crossed_start, interleaving_check
-from ridecharge.analysis.sweep import RunSpec, check_n_seeds, flat_summary, make_grid
-from ridecharge.analysis.table import TableConfig
+from ridecharge.analysis.sweep import RunSpec, flat_summary
+from ridecharge.analysis.table import TableConfig, table_grid
 
 if TYPE_CHECKING:
     from ridecharge.slot import SlotInstance, SlotResult
@@ -273,12 +273,8 @@ def comparison_grid(
     ValueError
         If ``n_seeds < 1``.
     """
-    check_n_seeds(n_seeds)
-    specs: list[RunSpec] = []
-    for config in configs:
-        specs += make_grid(config.case, config.weather, config.willingness, seeds=n_seeds,
-                           base_seed=base_seed, fixed=dict(fixed or {}))  # fmt: skip
-    return specs
+    # the rows of Table 2's grid, at the default fleet of 100 EVs
+    return table_grid(n_seeds, base_seed=base_seed, fixed=dict(fixed or {}), configs=configs)
 
 
 def _config_label(case: str, weather: str, willingness: float) -> str:

@@ -23,6 +23,7 @@ its first step, so the two runs are the same run shifted by half a sweep:
 undamped Jacobi then cannot produce an artefact 2-cycle, and each of its
 cycles is a Gauss–Seidel cycle of half the length. Damping or a proximal
 term couples the two chains (the new ``y`` depends on the old ``y``), and
+the identity no longer holds.
 
 :func:`crossed_start` gives a start off ``x(0) = RSP(y(0))``, from which the
 two hidden Gauss–Seidel runs can differ.

@@ -52,9 +52,11 @@ from ridecharge.analysis.commands import (
     run_command,
     run_main,
     sweep_options,
+    write_csv_atomic,
+    write_text_atomic,
 )
-from ridecharge.analysis.sweep import RunSpec, load_results, make_grid, run_sweep
-from ridecharge.analysis.table import mean_ci
+from ridecharge.analysis.stats import format_interval, mean_ci
+from ridecharge.analysis.sweep import RunSpec, check_n_seeds, load_results, make_grid, run_sweep
 from ridecharge.scenario import AUTHORS_CODE
 
 __all__ = [
@@ -162,12 +164,12 @@ def ablation_run(spec: RunSpec) -> dict[str, Any]:
         (as :func:`ridecharge.analysis.sweep.simulate_run`) and the
         :data:`SLOT_STAT_COLUMNS`.
     """
-    from ridecharge.analysis.sweep import _flatten
+    from ridecharge.analysis.sweep import flat_summary
     from ridecharge.simulation import simulate
 
     stats = SlotStats()
     result = simulate(spec.scenario(), on_slot=stats)
-    return {**_flatten(result.summary()), **stats.to_dict()}
+    return {**flat_summary(result.summary()), **stats.to_dict()}
 
 
 def ablation_grid(
@@ -210,8 +212,7 @@ def ablation_grid(
     ValueError
         If ``n_seeds < 1``.
     """
-    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
-        raise ValueError(f"n_seeds = {n_seeds!r} is invalid: expected an integer >= 1.")
+    check_n_seeds(n_seeds)
     variants = VARIANTS if variants is None else variants
     specs: list[RunSpec] = []
     for case, willingness in cases:
@@ -267,7 +268,8 @@ def build_ablation(
     frame = frame[frame["variant"].notna()]
     rows = []
     order = list(variants)
-    for (case, willingness), cell_all in frame.groupby(["case", "willingness"], sort=True):
+    for (case, _), cell_all in frame.groupby(["case", "willingness"], sort=True):
+        willingness = float(cell_all["willingness"].iloc[0])  # the group's key, as a float
         base = cell_all[cell_all["variant"] == "paper"].set_index("replicate")
         for name in order:
             cell = cell_all[cell_all["variant"] == name].set_index("replicate")
@@ -284,7 +286,7 @@ def build_ablation(
                 return float(cell[column].sum()) / slots if slots else math.nan
 
             rows.append({
-                "case": case, "willingness": float(willingness), "variant": name,
+                "case": case, "willingness": willingness, "variant": name,
                 "n": len(cell),
                 "qos": qos.mean, "qos_ci": qos.half_width, "pl": pl.mean, "pl_ci": pl.half_width,
                 "dqos": dq.mean, "dqos_ci": dq.half_width, "dpl": dp.mean, "dpl_ci": dp.half_width,
@@ -299,11 +301,8 @@ def build_ablation(
 
 
 def _pct(mean: float, half: float, digits: int = 1) -> str:
-    if not math.isfinite(mean):
-        return "n/a"
-    if not math.isfinite(half):
-        return f"{100 * mean:.{digits}f}"
-    return f"{100 * mean:.{digits}f} ± {100 * half:.{digits}f}"
+    """A share printed in % (``± half-width`` when there is one)."""
+    return format_interval(mean, half, digits, scale=100.0, missing="n/a")
 
 
 def to_markdown(table: pd.DataFrame, *, notes: Sequence[str] = ()) -> str:
@@ -319,14 +318,16 @@ def to_markdown(table: pd.DataFrame, *, notes: Sequence[str] = ()) -> str:
     head = ("| case | variant | n | QoS % | PL % | ΔQoS pp | ΔPL pp | certified (paper game) % "
             "| certified (played game) % | cycle % | maxiter % | mean NI gap | mean sweeps |")
     lines = [head, "|" + "---|" * 13]
-    for row in table.itertuples(index=False):
-        case = row.case if row.case != "case2" else f"case2 ({100 * row.willingness:.0f} %)"
+    for row in table.to_dict("records"):
+        case = row["case"] if row["case"] != "case2" else \
+            f"case2 ({100 * row['willingness']:.0f} %)"
         lines.append(
-            f"| {case} | {row.variant} | {row.n} | {_pct(row.qos, row.qos_ci)} "
-            f"| {_pct(row.pl, row.pl_ci)} | {_pct(row.dqos, row.dqos_ci, 2)} "
-            f"| {_pct(row.dpl, row.dpl_ci, 2)} | {_pct(row.certified, math.nan)} "
-            f"| {_pct(row.played_certified, math.nan)} | {_pct(row.cycle, math.nan)} "
-            f"| {_pct(row.maxiter, math.nan)} | {row.ni_gap_mean:.3g} | {row.nit_mean:.2f} |")
+            f"| {case} | {row['variant']} | {row['n']} | {_pct(row['qos'], row['qos_ci'])} "
+            f"| {_pct(row['pl'], row['pl_ci'])} | {_pct(row['dqos'], row['dqos_ci'], 2)} "
+            f"| {_pct(row['dpl'], row['dpl_ci'], 2)} | {_pct(row['certified'], math.nan)} "
+            f"| {_pct(row['played_certified'], math.nan)} | {_pct(row['cycle'], math.nan)} "
+            f"| {_pct(row['maxiter'], math.nan)} | {row['ni_gap_mean']:.3g} "
+            f"| {row['nit_mean']:.2f} |")
     text = "\n".join(lines) + "\n"
     if notes:
         text += "\n" + "\n".join(f"- {n}" for n in notes) + "\n"
@@ -385,10 +386,8 @@ def _ablation_command(args: argparse.Namespace) -> int:
     ]
     if failed:
         notes.append(f"{len(failed)} runs failed and are left out ({results_dir / 'failed'}).")
-    md = out / "ablation.md"
-    md.write_text(to_markdown(table, notes=notes), encoding="utf-8")
-    csv = out / "ablation.csv"
-    table.to_csv(csv, index=False, float_format="%.6g")
+    md = write_text_atomic(out / "ablation.md", to_markdown(table, notes=notes))
+    csv = write_csv_atomic(out / "ablation.csv", table)
     print(f"ran {report.completed} runs, skipped {report.skipped} finished, {len(failed)} "
           f"failed in {report.elapsed_s:.1f} s; wrote {md} and {csv}", file=sys.stderr)
     return 1 if failed else 0

@@ -240,7 +240,8 @@ NON_DEFAULT = {
 
 
 def test_toml_round_trips_every_field(tmp_path):
-    from ridecharge.scenario import _GROUPS, Scenario
+    from ridecharge.scenario import PARAMETER_GROUPS as _GROUPS
+    from ridecharge.scenario import Scenario
 
     top = {f.name for f in dataclasses.fields(Scenario)}
     assert set(NON_DEFAULT) == top

@@ -564,3 +564,41 @@ def test_csv_minute_origin_argument_and_column(tmp_path):
         load_demand_csv(mixed)
     with pytest.raises(InvalidInputError, match="before 00:00"):
         load_demand_csv(path, minute_origin=-10)
+
+
+def test_subsample_paper_rounding_keeps_round_n_f_per_minute() -> None:
+    """Per minute, round(n / 8) kept, halves to even (hand-computed: 0, 0, 1, 2, 2)."""
+    from ridecharge.demand import subsample
+
+    counts = [1, 4, 5, 12, 20]  # n / 8 = 0.125, 0.5, 0.625, 1.5, 2.5
+    minutes = np.repeat(np.arange(len(counts)) * 10, counts)
+    keep = subsample(minutes, 1 / 8, rng=0, sampling="paper-rounding")
+    assert np.bincount(minutes[keep] // 10, minlength=len(counts)).tolist() == [0, 0, 1, 2, 2]
+    assert np.unique(keep).size == keep.size and np.all(np.diff(keep) > 0)
+
+
+def test_subsample_bernoulli_is_unbiased_and_seeded() -> None:
+    from ridecharge.demand import subsample
+
+    minutes = np.repeat(np.arange(20000), 1)  # one trip per minute: rounding would keep none
+    keep = subsample(minutes, 0.25, rng=7)
+    assert abs(keep.size - 5000) < 4.5 * np.sqrt(20000 * 0.25 * 0.75)
+    assert np.array_equal(keep, subsample(minutes, 0.25, rng=7))
+    assert subsample(minutes, 0.25, rng=7, sampling="paper-rounding").size == 0
+    assert np.array_equal(subsample(minutes[:5], 1.0, rng=None), np.arange(5))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"fraction": 0.5, "rng": 0, "sampling": "nope"}, "sampling"),
+        ({"fraction": 0.0, "rng": 0}, "sample_fraction"),
+        ({"fraction": 1.5, "rng": 0}, "sample_fraction"),
+        ({"fraction": 0.5, "rng": None}, "rng is required"),
+    ],
+)
+def test_subsample_rejects_bad_arguments(kwargs: dict, match: str) -> None:
+    from ridecharge.demand import subsample
+
+    with pytest.raises(InvalidInputError, match=match):
+        subsample(np.arange(4), **kwargs)

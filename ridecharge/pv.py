@@ -70,6 +70,15 @@ WEATHERS: tuple[str, ...] = ("sunny", "cloudy_am", "cloudy_pm")
 _CLOCK_HOURS = np.arange(MINUTES_PER_DAY) / 60.0
 
 
+def _set_finite_floats(obj: object, names: tuple[str, ...], owner: str) -> None:
+    """Store each field of a frozen dataclass as a float; raise if one is not finite."""
+    for name in names:
+        value = float(getattr(obj, name))
+        if not np.isfinite(value):
+            raise InvalidInputError(f"{owner}.{name} must be finite, got {value!r}.")
+        object.__setattr__(obj, name, value)
+
+
 @dataclass(frozen=True)
 class Window:
     """One Gaussian window of a PV modulation.
@@ -94,11 +103,7 @@ class Window:
     width_hours: float
 
     def __post_init__(self) -> None:
-        for name in ("amplitude", "center_hour", "width_hours"):
-            value = float(getattr(self, name))
-            if not np.isfinite(value):
-                raise InvalidInputError(f"Window.{name} must be finite, got {value!r}.")
-            object.__setattr__(self, name, value)
+        _set_finite_floats(self, ("amplitude", "center_hour", "width_hours"), "Window")
         if self.width_hours <= 0:
             raise InvalidInputError(
                 f"Window.width_hours must be > 0 [h], got {self.width_hours!r}."
@@ -144,11 +149,7 @@ class ParametricProfile:
     windows: tuple[Window, ...] = field(default=())
 
     def __post_init__(self) -> None:
-        for name in ("sunrise_hour", "sunset_hour", "exponent"):
-            value = float(getattr(self, name))
-            if not np.isfinite(value):
-                raise InvalidInputError(f"ParametricProfile.{name} must be finite, got {value!r}.")
-            object.__setattr__(self, name, value)
+        _set_finite_floats(self, ("sunrise_hour", "sunset_hour", "exponent"), "ParametricProfile")
         if self.sunset_hour <= self.sunrise_hour:
             raise InvalidInputError(
                 f"ParametricProfile.sunset_hour ({self.sunset_hour}) must be later than "

@@ -3,20 +3,10 @@
 A :class:`Scenario` holds everything :func:`ridecharge.simulation.simulate` needs
 apart from the demand and the PV profile arrays (which default to the embedded
 synthetic day and the paper's weather preset). It is built from five nested,
-frozen groups plus the top-level run settings:
-
-- :class:`FleetParams` -- fleet size, battery, driving energy, thresholds,
-  radii, seats, initial state of charge (SOC);
-- :class:`ChargingParams` -- level-2 charger, fast-charging option, the
-  "within 5 min of finishing" window of the surplus rule, grid charging;
-- :class:`StationParams` -- PV-powered charging facilities (areas, number of
-  25 kW stations) and the 25 kW charge-request unit;
-- :class:`IncentiveSchedule` -- the authors' ten 108-minute blocks of
-  ``c_RER``, bid bounds ``h_lo``/``h_hi``, ``alpha`` and ``beta``, their
-  night values, incentive bounds ``r``/``l`` and the ``b_min``/``b_max``
-  sampling ranges;
-- :class:`InputParams` -- where the demand and the PV profile come from
-  (recorded so that a rerun reads the same files).
+frozen parameter groups -- :class:`FleetParams`, :class:`ChargingParams`,
+:class:`StationParams`, :class:`IncentiveSchedule` and :class:`InputParams`
+(described in :mod:`ridecharge.scenario.groups`) -- plus the top-level run
+settings.
 
 Default values are the authors' (SPEC "The case study"); :func:`paper_scenario`
 is the named preset. Indices are 0-based: the paper's area ``k`` is index

@@ -252,3 +252,14 @@ def test_load_profile_csv_all_zero_cannot_normalize(tmp_path: Path) -> None:
 def test_hourly_means_shape_check() -> None:
     with pytest.raises(InvalidInputError, match="1440"):
         hourly_means(np.zeros(100))
+
+
+def test_non_finite_profile_parameters_are_named() -> None:
+    from ridecharge.pv import ParametricProfile, Window
+
+    with pytest.raises(InvalidInputError, match=r"Window\.center_hour must be finite"):
+        Window(0.1, float("nan"), 1.0)
+    with pytest.raises(InvalidInputError, match=r"ParametricProfile\.sunset_hour must be finite"):
+        ParametricProfile(6.0, float("inf"), 1.0)
+    window = Window(1, 12, 2)  # integers are stored as floats
+    assert isinstance(window.amplitude, float) and window.amplitude == 1.0

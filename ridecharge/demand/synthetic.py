@@ -132,6 +132,7 @@ SYNTHETIC_COMMUTE_SHARE: tuple[float, ...] = (
 #: Minute of the day [min] from which commute trips run work -> home.
 _COMMUTE_TURN_MINUTE = 720
 
+
 def _hourly_to_minutes(hourly: tuple[float, ...]) -> np.ndarray:
     """Hourly values placed at mid-hour, interpolated linearly (periodically) to 1440 minutes."""
     values = np.asarray(hourly, dtype=float)

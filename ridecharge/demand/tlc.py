@@ -58,6 +58,7 @@ MAX_TLC_ZONE = 265
 #: Columns :func:`load_tlc_parquet` reads.
 TLC_COLUMNS: tuple[str, str, str] = ("tpep_pickup_datetime", "PULocationID", "DOLocationID")
 
+
 @dataclass(frozen=True)
 class DropReport:
     """Count of every TLC trip :func:`load_tlc_parquet` dropped, by reason.

@@ -602,3 +602,29 @@ def test_subsample_rejects_bad_arguments(kwargs: dict, match: str) -> None:
 
     with pytest.raises(InvalidInputError, match=match):
         subsample(np.arange(4), **kwargs)
+
+
+def test_package_re_exports_every_submodule_name() -> None:
+    """``ridecharge.demand`` is a package: each module's names are importable from it."""
+    import importlib
+    import pkgutil
+
+    import ridecharge.demand as package
+
+    # The public names of ridecharge/demand.py before it became a package (issue 14).
+    before = {"MAX_TLC_ZONE", "PAPER_DAY_END_MINUTE", "PAPER_DAY_START_MINUTE",
+              "PAPER_ZONE_AREAS", "SAMPLING_METHODS", "SYNTHETIC_AREA_WEIGHTS",
+              "SYNTHETIC_COMMUTE_SHARE", "SYNTHETIC_HOME_WEIGHTS", "SYNTHETIC_HOP_DECAY",
+              "SYNTHETIC_HOURLY_WEIGHTS", "SYNTHETIC_WORK_WEIGHTS", "TLC_COLUMNS", "Demand",
+              "DropReport", "load_demand_csv", "load_tlc_parquet", "save_demand_csv",
+              "synthetic_commute_share", "synthetic_day", "synthetic_minute_weights",
+              "synthetic_od_matrix"}
+    assert before <= set(package.__all__)
+    assert package.MINUTES_PER_DAY == 1440  # a module constant before, not in __all__
+    modules = [m.name for m in pkgutil.iter_modules(package.__path__) if not m.name.startswith("_")]
+    assert {"core", "synthetic", "tlc", "sampling", "csv_format"} <= set(modules)
+    for name in modules:
+        module = importlib.import_module(f"ridecharge.demand.{name}")
+        for public in module.__all__:
+            assert public in package.__all__, f"ridecharge.demand.{name}.{public}"
+            assert getattr(package, public) is getattr(module, public)

@@ -298,3 +298,25 @@ def test_authors_code_switches_are_named_and_off_in_the_paper_preset():
         assert getattr(paper, key) != value
     # the fixed 5 minutes on charge trips are the default of every preset, not a switch
     assert paper.fleet.charge_trip_fixed_minutes == authors.fleet.charge_trip_fixed_minutes == 5
+
+
+def test_package_re_exports_every_submodule_name() -> None:
+    """``ridecharge.scenario`` is a package: each module's names are importable from it."""
+    import importlib
+    import pkgutil
+
+    import ridecharge.scenario as package
+
+    # The public names of ridecharge/scenario.py before it became a package (issue 14).
+    before = {"AUTHORS_CODE", "CASES", "CERTIFICATES", "INITIAL_SOC", "PUC_LOSSES",
+              "RSP_VARIANTS", "SHARING_RULES", "SLOT_METHODS", "SLOT_STARTS", "TIE_BREAKS",
+              "WEATHERS", "ChargingParams", "FleetParams", "IncentiveSchedule", "InputParams",
+              "Scenario", "StationParams", "authors_code_scenario", "paper_scenario"}
+    assert before <= set(package.__all__)
+    modules = [m.name for m in pkgutil.iter_modules(package.__path__) if not m.name.startswith("_")]
+    assert {"core", "groups", "choices", "presets", "serialize"} <= set(modules)
+    for name in modules:
+        module = importlib.import_module(f"ridecharge.scenario.{name}")
+        for public in module.__all__:
+            assert public in package.__all__, f"ridecharge.scenario.{name}.{public}"
+            assert getattr(package, public) is getattr(module, public)

@@ -56,6 +56,7 @@ import numpy as np
 from .exceptions import InvalidInputError
 from .game import FD_STEP, Game
 from .multipliers import PlayerMultipliers
+from .results import SolveResult
 from .sets import Box, Polyhedron
 
 __all__ = ["KKTResult", "solve_kkt"]
@@ -120,6 +121,25 @@ class KKTResult:
     def __post_init__(self) -> None:
         for name in ("z", "shared_prices", "weights"):
             object.__setattr__(self, name, _ro(getattr(self, name)))
+
+    def to_solve_result(self) -> SolveResult:
+        """This result as a :class:`gnep.SolveResult` (the common result type), multipliers included.
+
+        The statuses (``"converged"``, ``"maxiter"``, ``"stalled"``) carry
+        over; ``multipliers`` is :attr:`multipliers` when converged, else None
+        (the last iterate's multipliers stay here); ``residual`` (the
+        best-response fixed-point residual of the iterative schemes) is NaN:
+        this method's own measure is :attr:`residual`.
+
+        Returns
+        -------
+        SolveResult
+        """
+        return SolveResult(
+            z=self.z, converged=self.converged, status=self.status, message=self.message,
+            nit=self.nit, method="kkt-newton",
+            multipliers=self.multipliers if self.converged else None,
+        )
 
 
 @dataclass

@@ -54,6 +54,7 @@ from .exceptions import InfeasibleError, InvalidInputError
 from .lcp import GROWTH_LIMIT, LCP_METHODS, solve_lcp
 from .multipliers import PlayerMultipliers
 from .qp import DenseQP
+from .results import SolveResult
 
 __all__ = [
     "LQGame",
@@ -597,6 +598,27 @@ class LQResult:
             return float("nan")
         return _kkt_residual(self.game, self.z, self.shared_prices, self.own_prices, self.lower,
                              self.upper, self.weights)
+
+    def to_solve_result(self) -> SolveResult:
+        """This result as a :class:`gnep.SolveResult` (the common result type), multipliers included.
+
+        ``status``: ``"solved"`` becomes ``"converged"``, ``"maxiter"`` stays,
+        ``"infeasible"``, ``"ray"`` and ``"singular"`` become ``"failed"`` (the
+        message keeps the original status). ``multipliers`` is
+        :attr:`multipliers` when solved, else None; ``residual`` (the
+        best-response fixed-point residual of the iterative schemes) is NaN:
+        this method's own check is :attr:`kkt_residual`.
+
+        Returns
+        -------
+        SolveResult
+        """
+        status = {"solved": "converged", "maxiter": "maxiter"}.get(self.status, "failed")
+        return SolveResult(
+            z=self.z, converged=status == "converged", status=status,
+            message=f"{self.status}: {self.message}", nit=self.nit, method=f"lq-{self.method}",
+            multipliers=self.multipliers if self.converged else None,
+        )
 
     @functools.cached_property
     def multipliers(self) -> tuple[PlayerMultipliers, ...]:

@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .multipliers import PlayerMultipliers
+
 __all__ = ["FAILURE_STATUSES", "STATUSES", "SolveResult"]
 
 #: Valid values of :attr:`SolveResult.status` (the table in the module docstring).
@@ -96,6 +98,13 @@ class SolveResult:
         The residual of each player's block at ``z`` [dimensionless].
     scale : numpy.ndarray, shape (n_players,)
         The block scales ``s_i`` [the units of each player's variables].
+    multipliers : tuple of PlayerMultipliers or None
+        Each player's KKT multipliers at ``z`` when the method computes them
+        and converged (the exact LQ solver and the semismooth Newton method:
+        :meth:`gnep.lq.LQResult.to_solve_result`,
+        :meth:`gnep.kkt.KKTResult.to_solve_result`); None for the
+        best-response schemes, which compute none, and for a failed run.
+        Shared prices are in each player's cost units (:mod:`gnep.multipliers`).
     """
 
     z: np.ndarray
@@ -111,6 +120,7 @@ class SolveResult:
     residuals: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     player_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     scale: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    multipliers: tuple[PlayerMultipliers, ...] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -134,6 +144,14 @@ class SolveResult:
                 f"cycle_length={self.cycle_length!r} given but status={self.status!r}; "
                 "cycle_length is only set when status == 'cycle'"
             )
+        if self.multipliers is not None:
+            mult = tuple(self.multipliers)
+            if not all(isinstance(m, PlayerMultipliers) for m in mult):
+                raise ValueError(
+                    "multipliers must be None or a tuple of gnep.PlayerMultipliers (one per "
+                    f"player); got {[type(m).__name__ for m in mult]}"
+                )
+            object.__setattr__(self, "multipliers", mult)
         object.__setattr__(self, "z", _frozen_array(self.z))
         object.__setattr__(self, "history", tuple(_frozen_array(h) for h in self.history))
         object.__setattr__(self, "residual", float(self.residual))
@@ -161,6 +179,10 @@ class SolveResult:
             rows.append(
                 ("residual per player", ", ".join(f"{r:.3g}" for r in self.player_residuals))
             )
+        if self.multipliers is not None:
+            rows.append(("shared prices per player", "; ".join(
+                f"{m.name}: " + (", ".join(f"{v:.4g}" for v in m.shared) or "none")
+                for m in self.multipliers)))
         with np.printoptions(precision=6, threshold=20):
             rows.append(("z", np.array2string(self.z)))
         body = "".join(

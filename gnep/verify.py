@@ -75,6 +75,7 @@ from gnep.certify import (
 from gnep.exceptions import GNEPError, InfeasibleError, InvalidInputError
 from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
+from gnep.prices import SharedPrices, estimate_prices
 from gnep.sets import Box, Polyhedron
 from gnep.vi import free_mask
 
@@ -247,6 +248,12 @@ class VerificationReport:
         Name of the game.
     merit_status : str or None
         Status of the merit projection (:data:`gnep.merit.MERIT_STATUSES`).
+    prices : SharedPrices or None
+        For a game with a ``shared_constraint``: each player's prices
+        (multipliers) of the shared rows at ``z``, estimated from its own
+        stationarity, and whether they are equal (:mod:`gnep.prices`); None
+        without a shared constraint. Equal prices are the KKT side of
+        ``variational``.
     """
 
     concept: str
@@ -264,6 +271,7 @@ class VerificationReport:
     z: np.ndarray
     game: str = ""
     merit_status: str | None = None
+    prices: SharedPrices | None = None
 
     def __post_init__(self) -> None:
         if self.concept not in CONCEPTS:
@@ -303,6 +311,7 @@ class VerificationReport:
             "tolerances": self.tolerances,
             "z": self.z,
             "players": [p.to_dict() for p in self.players],
+            "prices": None if self.prices is None else self.prices.to_dict(),
         }
         return _jsonable(out)
 
@@ -337,6 +346,8 @@ class VerificationReport:
             + (f" (VI residual {num(self.variational_residual)})"
                if self.variational_residual is not None else ""),
         ]
+        if self.prices is not None:
+            lines += self.prices.lines()
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
@@ -360,7 +371,8 @@ class VerificationReport:
             f"<b>{html.escape(self.verdict)}</b> — {html.escape(self.reason)}</p>"
             "<table><thead><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr></thead>"
             f"<tbody>{rows}</tbody></table>"
-            f"<p>variational: {html.escape(self.variational)}</p></div>"
+            f"<p>variational: {html.escape(self.variational)}</p>"
+            + ("" if self.prices is None else self.prices.html()) + "</div>"
         )
 
 
@@ -503,6 +515,7 @@ def verify(
     variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines)
     players = tuple(_player_report(game, k, line, ni, float(costs[k]), violations[k], rel)
                     for k, line in enumerate(lines))
+    prices = estimate_prices(game, zz, F, [line.scales for line in lines], rel, free, feasible)
     gains = [line.gain for line in lines]
     ni_gap = float(np.sum(np.maximum(gains, 0.0))) if np.all(np.isfinite(gains)) else float("nan")
     return VerificationReport(
@@ -527,6 +540,7 @@ def verify(
         z=zz,
         game=game.name,
         merit_status=merit_status,
+        prices=prices,
     )
 
 

@@ -1,0 +1,568 @@
+"""Prices of a game's shared constraint rows, estimated per player at a point.
+
+A *price* is a KKT multiplier. Player ``i``'s problem at ``z`` is
+``min_v cost_i(v, z_{-i})`` over the slice of the shared polyhedron
+``X = {z : A z <= b, A_eq z = b_eq, lower <= z <= upper}``; if ``z`` solves it
+(and the rows are linear, so a constraint qualification holds) there are
+multipliers with
+
+    g_i + sum_j lam_ij A[j, i]^T + sum_j nu_ij A_eq[j, i]^T - mu_lower + mu_upper = 0,
+
+``lam_ij >= 0`` zero on slack rows, ``nu_ij`` of either sign, the bound
+multipliers nonnegative and zero on slack bounds (``g_i`` the gradient of the
+player's cost in its own block, ``A[j, i]`` row ``j``'s entries in its
+block). ``lam_ij`` is what one unit of row ``j``'s right-hand side is worth
+to player ``i`` [player i's cost units per unit of the row].
+
+Equal prices and variational equilibria: ``z`` solves VI(F, X) exactly when
+the stacked KKT system holds with **one** multiplier per shared row, common to
+all players (the VI's KKT conditions are the players' conditions with
+``lam_ij = lam_j``). So at a GNE of convex players with polyhedral ``X``, the
+players' prices can be chosen equal if and only if ``z`` is a variational
+equilibrium; a Rosen-normalized equilibrium with weights ``w_i > 0`` has
+``lam_ij = lam_j / w_i``.
+
+Estimate (:func:`estimate_prices`). In player ``i``'s own scales (widths
+``w_k`` and cost range ``Delta_i``, :mod:`gnep.certify`) the stationarity
+condition reads ``M_i x + g_hat = 0`` with ``g_hat_k = g_k w_k / Delta_i`` and
+unknowns the *relative prices* ``x_j = lam_ij r_ij / Delta_i``, ``r_ij = sum_k
+|A[j, k]| w_k`` over the player's coordinates (the row's variation over the
+player's box): every column of ``M_i`` then has unit 1-norm, whatever the
+units of costs and variables. The columns are the rows that involve the
+player and are active at ``z`` (slack at most ``tol r_ij``), the equality rows
+and the active bounds. A bounded least-squares solve (BVLS: ``x >= 0``,
+equality prices free) gives the estimate and its residual
+``max_k |M_i x + g_hat|_k`` (dimensionless: the natural residual's scale).
+
+* Residual above ``tol``: no nonnegative prices of the active rows balance the
+  gradient; ``z`` is not a KKT point of the player's problem (or it has
+  active constraints outside ``X``): "not estimated", no number.
+* ``M_i`` of full column rank: the prices are unique. Otherwise (a row active
+  together with a bound in the same direction, redundant rows) they are not:
+  each shared price's range over all multipliers that fit as well is computed
+  by two linear programs (HiGHS), and reported as ``lower``/``upper``.
+
+Summary: on each row that involves two players or more (a *coupled* row) the
+prices are compared in the players' own cost units, as the VE notion does.
+"no" (unequal) when two players' ranges are apart by more than ``tol``
+times the row's price scale ``sigma_j = max_i Delta_i / r_ij`` plus the
+estimates' error (residual over the smallest singular value of ``M_i``);
+"yes" when every involved player's prices are unique and within that
+tolerance; "inconclusive" otherwise (a player not estimated, or overlapping
+ranges). Rows involving one player only (a player's own rows embedded in
+``X``) are reported but not compared.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+
+from gnep.certify import PlayerScales, round_off
+from gnep.exceptions import InvalidInputError
+from gnep.game import Game
+from gnep.sets import Box, Polyhedron
+
+__all__ = [
+    "EQUAL_PRICES",
+    "PRICE_STATUSES",
+    "PlayerPrices",
+    "SharedPrices",
+    "estimate_prices",
+]
+
+#: Values of :attr:`PlayerPrices.status` and :attr:`SharedPrices.status`.
+PRICE_STATUSES: tuple[str, ...] = ("estimated", "not estimated", "not applicable")
+#: Values of :attr:`SharedPrices.equal`.
+EQUAL_PRICES: tuple[str, ...] = ("yes", "no", "inconclusive", "not applicable")
+
+#: ``M_i`` has full column rank when its smallest singular value is above this
+#: fraction of its largest (its columns have unit 1-norm, so the ratio is
+#: scale-free).
+RANK_RTOL: float = 1e-9
+#: Range programs are solved for at most this many shared columns per player
+#: (two LPs each); beyond it a non-unique estimate is reported without ranges.
+MAX_RANGE_COLUMNS: int = 64
+
+
+def _ro(a: Any, dtype: Any = float) -> np.ndarray:
+    out = np.array(a, dtype=dtype, copy=True).reshape(-1)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class PlayerPrices:
+    """One player's prices of the shared rows at a point.
+
+    Rows are numbered as the stacked ``(A; A_eq)`` of the shared polyhedron:
+    first its ``m`` inequality rows, then its ``p`` equality rows.
+
+    Attributes
+    ----------
+    name : str
+        The player's name.
+    status : str
+        One of :data:`PRICE_STATUSES` ("not applicable": the player is in no
+        shared row).
+    reason : str
+        How the prices were estimated, or why not.
+    prices : numpy.ndarray, shape (m + p,)
+        The estimate [player's cost units per unit of the row]: 0 on slack
+        inequality rows (complementarity), NaN on rows that do not involve the
+        player and everywhere when not estimated. With non-unique multipliers,
+        the least-squares choice (a point of the ``lower``..``upper`` ranges).
+    lower, upper : numpy.ndarray, shape (m + p,)
+        Range of each price over all multipliers that fit as well (equal to
+        ``prices`` when unique; NaN where unknown, ±inf when unbounded).
+    relative : numpy.ndarray, shape (m + p,)
+        ``prices * r_ij / Delta_i`` [dimensionless]: invariant under scaling
+        the player's cost and under rescaling its variables with the set.
+    residual : float
+        Stationarity residual of the estimate, ``max_k |M_i x + g_hat|_k``
+        [dimensionless, relative to the player's scales]; NaN if not computed.
+    unique : bool
+        Whether the multipliers are unique (``M_i`` of full column rank).
+    active : numpy.ndarray of bool, shape (m + p,)
+        Rows involving the player that are active at the point (equalities always).
+    error : float
+        Bound on the estimate's error from its residual, relative units
+        (``residual * sqrt(n_i) / s_min(M_i)``; inf when not unique).
+    unit : numpy.ndarray, shape (m + p,)
+        ``Delta_i / r_ij``: the price of relative price 1 [cost units per unit
+        of the row]; NaN on rows that do not involve the player.
+    """
+
+    name: str
+    status: str
+    reason: str
+    prices: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    relative: np.ndarray
+    residual: float = float("nan")
+    unique: bool = False
+    active: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    error: float = float("inf")
+    unit: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        if self.status not in PRICE_STATUSES:
+            raise InvalidInputError(f"status={self.status!r}; use one of {PRICE_STATUSES}")
+        for name in ("prices", "lower", "upper", "relative", "unit"):
+            object.__setattr__(self, name, _ro(getattr(self, name)))
+        object.__setattr__(self, "active", _ro(self.active, bool))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python dict (NaN/inf become None)."""
+        return _jsonable({
+            "name": self.name, "status": self.status, "reason": self.reason,
+            "prices": self.prices, "lower": self.lower, "upper": self.upper,
+            "relative": self.relative, "residual": self.residual, "unique": self.unique,
+            "active": [bool(a) for a in self.active], "error": self.error, "unit": self.unit,
+        })
+
+
+@dataclass(frozen=True)
+class SharedPrices:
+    """The players' prices of the shared rows and whether they are equal.
+
+    Attributes
+    ----------
+    status : str
+        One of :data:`PRICE_STATUSES`: "estimated" when every player in a
+        shared row has an estimate, "not estimated" otherwise (``reason``
+        says why), "not applicable" when the shared set has no rows.
+    reason : str
+    players : tuple of PlayerPrices
+        One per player, in the game's order.
+    coupled : numpy.ndarray of bool, shape (m + p,)
+        Rows involving at least two players (the rows compared).
+    scale : numpy.ndarray, shape (m + p,)
+        Price scale ``sigma_j = max_i Delta_i / r_ij`` over the players in the
+        row [cost units per unit of the row; mixed across players].
+    spread : numpy.ndarray, shape (m + p,)
+        Row-wise distance between the players' price ranges, ``max_i lower_ij
+        - min_i upper_ij`` clipped at 0 (for unique prices ``max - min``) over
+        the estimated players in a coupled row; NaN elsewhere.
+    relative_spread : numpy.ndarray, shape (m + p,)
+        ``spread / scale`` [dimensionless].
+    equal : str
+        One of :data:`EQUAL_PRICES` (module docstring).
+    equal_reason : str
+    tol : float
+        The relative tolerance used.
+    """
+
+    status: str
+    reason: str
+    players: tuple[PlayerPrices, ...] = ()
+    coupled: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    spread: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    relative_spread: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    equal: str = "not applicable"
+    equal_reason: str = ""
+    tol: float = float("nan")
+
+    def __post_init__(self) -> None:
+        if self.status not in PRICE_STATUSES:
+            raise InvalidInputError(f"status={self.status!r}; use one of {PRICE_STATUSES}")
+        if self.equal not in EQUAL_PRICES:
+            raise InvalidInputError(f"equal={self.equal!r}; use one of {EQUAL_PRICES}")
+        object.__setattr__(self, "players", tuple(self.players))
+        object.__setattr__(self, "coupled", _ro(self.coupled, bool))
+        for name in ("scale", "spread", "relative_spread"):
+            object.__setattr__(self, name, _ro(getattr(self, name)))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python dict (NaN/inf become None)."""
+        return _jsonable({
+            "status": self.status, "reason": self.reason,
+            "players": [p.to_dict() for p in self.players],
+            "coupled": [bool(c) for c in self.coupled], "scale": self.scale,
+            "spread": self.spread, "relative_spread": self.relative_spread,
+            "equal": self.equal, "equal_reason": self.equal_reason, "tol": self.tol,
+        })
+
+    def lines(self) -> list[str]:
+        """Text lines for :class:`gnep.verify.VerificationReport`'s ``str``."""
+        out = [f"shared prices       {self.status}: {self.reason}"]
+        if self.status == "not applicable":
+            return out
+        rows = np.flatnonzero(self.coupled) if self.coupled.size else np.zeros(0, int)
+        for p in self.players:
+            if p.status == "estimated":
+                shown = ", ".join(
+                    f"row {j}: {_num(p.prices[j])}"
+                    + ("" if p.unique else f" [{_num(p.lower[j])}, {_num(p.upper[j])}]")
+                    for j in np.flatnonzero(np.isfinite(p.unit))
+                )
+                out.append(f"  {p.name:<12} {shown or 'no shared row'} "
+                           f"(residual {_num(p.residual)})")
+            else:
+                out.append(f"  {p.name:<12} {p.status}: {p.reason}")
+        if rows.size:
+            spread = ", ".join(f"row {j}: {_num(self.relative_spread[j])}" for j in rows)
+            out.append(f"  relative spread on coupled rows: {spread}")
+        out.append(f"equal prices        {self.equal} ({self.equal_reason})")
+        return out
+
+    def html(self) -> str:
+        """An HTML fragment for :class:`gnep.verify.VerificationReport`'s ``_repr_html_``."""
+        head = (f"<p>shared prices: {html.escape(self.status)} — {html.escape(self.reason)}"
+                f"; equal: <b>{html.escape(self.equal)}</b> ({html.escape(self.equal_reason)})</p>")
+        if self.status == "not applicable" or not self.players:
+            return head
+        m = self.coupled.size
+        cells = []
+        for p in self.players:
+            vals = "".join(f"<td>{html.escape(_num(p.prices[j]))}</td>" for j in range(m))
+            cells.append(f"<tr><td>{html.escape(p.name)}</td>{vals}"
+                         f"<td>{html.escape(_num(p.residual))}</td>"
+                         f"<td>{html.escape(p.status)}</td></tr>")
+        spread = "".join(f"<td>{html.escape(_num(self.relative_spread[j]))}</td>"
+                         for j in range(m))
+        cols = "".join(f"<th>row {j}</th>" for j in range(m))
+        return (head + f"<table><thead><tr><th>player</th>{cols}<th>residual</th>"
+                "<th>status</th></tr></thead><tbody>" + "".join(cells)
+                + f"<tr><td>relative spread</td>{spread}<td></td><td></td></tr></tbody></table>")
+
+
+def _num(x: float) -> str:
+    return "n/a" if not math.isfinite(x) else f"{x:.4g}"
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    return obj
+
+
+def _not_estimated(name: str, reason: str, unit: np.ndarray, status: str = "not estimated",
+                   active: np.ndarray | None = None, residual: float = float("nan"),
+                   ) -> PlayerPrices:
+    nan = np.full(unit.size, np.nan)
+    return PlayerPrices(name, status, reason, nan, nan, nan, nan, residual, False,
+                        np.zeros(unit.size, bool) if active is None else active, unit=unit)
+
+
+def _units(rows_all: np.ndarray, sl: slice, scales: PlayerScales) -> tuple[np.ndarray, np.ndarray]:
+    """``r_ij`` (the row's variation over the player's box) and ``Delta_i / r_ij``."""
+    r = np.abs(rows_all[:, sl]) @ scales.width
+    delta = scales.cost_range if scales.cost_range > 0.0 else 1.0
+    return r, np.where(r > 0.0, delta / np.where(r > 0.0, r, 1.0), np.nan)
+
+
+def _player_bounds(game: Game, k: int, shared: Polyhedron) -> tuple[np.ndarray, np.ndarray]:
+    """The tighter of the shared set's and the player's own declared bounds."""
+    sl = game.slices[k]
+    lo, up = shared.lower[sl].copy(), shared.upper[sl].copy()
+    own = game.players[k].feasible_set
+    if isinstance(own, Box | Polyhedron):
+        lo, up = np.maximum(lo, own.lower), np.minimum(up, own.upper)
+    return lo, up
+
+
+def _ranges(M: np.ndarray, rhs: np.ndarray, lb: np.ndarray, ub: np.ndarray, fit: float,
+            cols: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Min and max of each ``x[cols]`` over ``{x : |M x - rhs| <= fit, lb <= x <= ub}`` (HiGHS)."""
+    A_ub = np.vstack([M, -M])
+    b_ub = np.concatenate([rhs + fit, fit - rhs])
+    bounds = [(float(a) if math.isfinite(a) else None, float(b) if math.isfinite(b) else None)
+              for a, b in zip(lb, ub, strict=True)]
+    lo, hi = np.empty(cols.size), np.empty(cols.size)
+    for t, j in enumerate(cols):
+        for sign, out in ((1.0, lo), (-1.0, hi)):
+            c = np.zeros(M.shape[1])
+            c[j] = sign
+            res = scipy.optimize.linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
+            if res.status == 3:  # unbounded in this direction
+                out[t] = -sign * np.inf
+            elif res.status == 0:
+                out[t] = float(res.x[j])
+            else:
+                return None
+    return lo, hi
+
+
+def _player_prices(
+    game: Game, k: int, z: np.ndarray, F: np.ndarray, scales: PlayerScales, tol: float,
+    free: np.ndarray, shared: Polyhedron, data: dict[str, np.ndarray], involved: np.ndarray,
+) -> PlayerPrices:
+    name = game.players[k].name
+    sl = game.slices[k]
+    m_in = data["A"].shape[0]
+    rows_all = np.vstack([data["A"], data["A_eq"]])
+    rhs_all = np.concatenate([data["b"], data["b_eq"]])
+    r, unit = _units(rows_all, sl, scales)
+    if not involved.any():
+        return _not_estimated(name, "in no shared row", unit, "not applicable")
+    f = free[sl]
+    if not f.any():
+        return _not_estimated(name, "every coordinate of the player is excluded", unit)
+    width = scales.width
+    delta = scales.cost_range if scales.cost_range > 0.0 else 1.0
+    block = rows_all[:, sl]
+    lhs = rows_all @ z
+    slack = rhs_all - lhs
+    floor = round_off(np.abs(rows_all) @ np.abs(z) + np.abs(rhs_all))
+    active = involved.copy()
+    active[:m_in] &= slack[:m_in] <= tol * r[:m_in] + floor[:m_in]
+    # Columns: active shared rows (relative prices), then active bounds.
+    cols = np.flatnonzero(active)
+    lo, up = _player_bounds(game, k, shared)
+    zi = z[sl]
+    at_lo = np.isfinite(lo) & (zi - lo <= tol * width + round_off(np.abs(zi) + np.abs(lo)))
+    at_up = np.isfinite(up) & (up - zi <= tol * width + round_off(np.abs(zi) + np.abs(up)))
+    pinned = at_lo & at_up
+    scaled = (block[cols] * width).T / r[cols]  # (n_i, c) columns of unit 1-norm
+    bound_cols, bound_lb, bound_ub = [], [], []
+    for j in range(zi.size):
+        if not (at_lo[j] or at_up[j]):
+            continue
+        e = np.zeros(zi.size)
+        # mu_upper e_j - mu_lower e_j; a pinned coordinate has one free multiplier.
+        e[j] = 1.0
+        if pinned[j]:
+            bound_cols.append(e)
+            bound_lb.append(-np.inf)
+            bound_ub.append(np.inf)
+            continue
+        bound_cols.append(e if at_up[j] else -e)
+        bound_lb.append(0.0)
+        bound_ub.append(np.inf)
+    M = np.hstack([scaled, np.array(bound_cols).T.reshape(zi.size, -1)])[f]
+    g_hat = (F[sl] * width / delta)[f]
+    lb = np.concatenate([np.where(cols < m_in, 0.0, -np.inf), bound_lb])
+    ub = np.concatenate([np.full(cols.size, np.inf), bound_ub])
+    if M.shape[1] == 0:
+        x = np.zeros(0)
+        resid = g_hat
+    else:
+        sol = scipy.optimize.lsq_linear(M, -g_hat, bounds=(lb, ub), method="bvls")
+        x = np.asarray(sol.x, dtype=float)
+        resid = M @ x + g_hat
+    residual = float(np.max(np.abs(resid), initial=0.0))
+    if residual > tol:
+        return _not_estimated(
+            name,
+            f"stationarity residual {residual:.3g} > tol {tol:g}: no nonnegative prices of the "
+            f"{cols.size} active shared row(s) and active bounds balance the player's gradient "
+            "(z is not a KKT point of its problem, or it has active constraints outside the "
+            "shared set)",
+            unit, active=active, residual=residual)
+    if M.shape[1]:
+        s = np.linalg.svd(M, compute_uv=False)
+        full_rank = M.shape[1] <= M.shape[0] and s[-1] > RANK_RTOL * s[0]
+    else:
+        s, full_rank = np.zeros(0), True
+    rel = np.where(involved, 0.0, np.nan)
+    rel[cols] = x[:cols.size]
+    rel_lo, rel_hi = rel.copy(), rel.copy()
+    if full_rank:
+        error = residual * math.sqrt(max(M.shape[0], 1)) / (s[-1] if s.size else 1.0)
+        reason = (f"unique multipliers of {cols.size} active shared row(s) "
+                  f"(BVLS on the player's stationarity)")
+    else:
+        error = float("inf")
+        reason = "multipliers not unique (the active constraints' gradients are dependent)"
+        fit = residual + 1e-9
+        rng = None
+        if cols.size <= MAX_RANGE_COLUMNS:
+            rng = _ranges(M, -g_hat, lb, ub, fit, np.arange(cols.size))
+        if rng is None:
+            rel_lo[cols], rel_hi[cols] = -np.inf, np.inf
+            rel_lo[cols[cols < m_in]] = 0.0
+            reason += "; price ranges not computed"
+        else:
+            rel_lo[cols], rel_hi[cols] = rng
+            reason += "; each price's range over the multipliers that fit is reported"
+    with np.errstate(invalid="ignore"):
+        prices = rel * unit
+        lower, upper = rel_lo * unit, rel_hi * unit
+    return PlayerPrices(name, "estimated", reason, prices, lower, upper, rel, residual,
+                        bool(full_rank), active, error, unit)
+
+
+def estimate_prices(
+    game: Game, z: np.ndarray, F: np.ndarray, scales: list[PlayerScales], tol: float,
+    free: np.ndarray | None = None, feasible: bool = True,
+) -> SharedPrices | None:
+    """Each player's prices of the shared rows at ``z`` and whether they are equal.
+
+    Parameters
+    ----------
+    game : Game
+        Its ``shared_constraint`` is used (None: returns None).
+    z : numpy.ndarray, shape (n,)
+        The point (validated).
+    F : numpy.ndarray, shape (n,)
+        The pseudo-gradient at ``z`` [each player's cost units per unit of its variables].
+    scales : list of PlayerScales
+        Each player's scales at ``z`` (:func:`gnep.certify.player_scales`).
+    tol : float
+        Relative tolerance (dimensionless): active rows, residual, equality.
+    free : numpy.ndarray of bool, optional
+        Coordinates that may move (others are held fixed: their stationarity
+        is not required).
+    feasible : bool, optional
+        Whether ``z`` is feasible (prices at an infeasible point mean nothing:
+        not estimated).
+
+    Returns
+    -------
+    SharedPrices or None
+        None when the game has no shared constraint.
+
+    Raises
+    ------
+    InvalidInputError
+        ``F`` or ``scales`` of the wrong size.
+    """
+    shared = game.shared_constraint
+    if shared is None:
+        return None
+    if F.shape != (game.n,) or len(scales) != game.n_players:
+        raise InvalidInputError(
+            f"F has shape {F.shape} and scales {len(scales)} entries; expected ({game.n},) "
+            f"and {game.n_players}")
+    if isinstance(shared, Box) or (isinstance(shared, Polyhedron)
+                                   and shared.data()["A"].shape[0] + shared.data()["A_eq"].shape[0] == 0):
+        return SharedPrices("not applicable", "the shared set has bounds only (no rows to price)",
+                            tol=tol)
+    if not isinstance(shared, Polyhedron):
+        return SharedPrices(
+            "not estimated",
+            f"the shared set is a {type(shared).__name__}, not a gnep.Polyhedron: its "
+            "constraints are not rows whose prices can be read off (a nonlinear set's "
+            "multipliers need its constraint functions; gnep.solve_kkt computes them)",
+            tol=tol)
+    data = shared.data()
+    size = data["A"].shape[0] + data["A_eq"].shape[0]
+    rows_all = np.vstack([data["A"], data["A_eq"]])
+    involved = np.array([np.any(rows_all[:, sl] != 0.0, axis=1) for sl in game.slices])
+    involved = involved.reshape(game.n_players, size)
+    coupled = involved.sum(axis=0) >= 2
+    free_mask = np.ones(game.n, bool) if free is None else np.asarray(free, bool)
+    if not feasible:
+        players = tuple(_not_estimated(p.name, "z is infeasible",
+                                       _units(rows_all, sl, sc)[1])
+                        for p, sl, sc in zip(game.players, game.slices, scales, strict=True))
+        return SharedPrices("not estimated", "z is infeasible: multipliers at an infeasible "
+                            "point mean nothing", players, coupled, np.full(size, np.nan),
+                            np.full(size, np.nan), np.full(size, np.nan), "inconclusive",
+                            "no prices", tol)
+    players = tuple(
+        _player_prices(game, k, z, F, scales[k], tol, free_mask, shared, data, involved[k])
+        for k in range(game.n_players))
+    missing = [p for p, inv in zip(players, involved, strict=True)
+               if inv.any() and p.status != "estimated"]
+    status = "not estimated" if missing else "estimated"
+    reason = (f"for {', '.join(p.name for p in missing)} (see their lines)" if missing
+              else "every player in a shared row has an estimate")
+    scale, spread, rel_spread, equal, why = _compare(players, involved, coupled, tol)
+    return SharedPrices(status, reason, players, coupled, scale, spread, rel_spread, equal, why,
+                        tol)
+
+
+def _compare(
+    players: tuple[PlayerPrices, ...], involved: np.ndarray, coupled: np.ndarray, tol: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, str]:
+    size = coupled.size
+    scale = np.full(size, np.nan)
+    spread = np.full(size, np.nan)
+    rel_spread = np.full(size, np.nan)
+    if not coupled.any():
+        return scale, spread, rel_spread, "not applicable", "no shared row involves two players"
+    units = np.array([np.where(inv, p.unit, np.nan) for p, inv in zip(players, involved,
+                                                                       strict=True)])
+    sig = np.max(np.where(np.isfinite(units), units, 0.0), axis=0)
+    scale = np.where(coupled, sig, np.nan)
+    proven, unknown = [], []
+    for j in np.flatnonzero(coupled):
+        est = [(i, p) for i, p in enumerate(players) if involved[i, j] and p.status == "estimated"]
+        if len(est) < int(involved[:, j].sum()):
+            unknown.append(j)
+        if len(est) < 2:
+            continue
+        lows = np.array([p.lower[j] for _, p in est])
+        highs = np.array([p.upper[j] for _, p in est])
+        errs = np.array([p.error * p.unit[j] for _, p in est])
+        a, b = int(np.argmax(lows)), int(np.argmin(highs))
+        gap = float(lows[a] - highs[b])
+        spread[j] = max(gap, 0.0)
+        rel_spread[j] = spread[j] / scale[j] if scale[j] > 0.0 else np.nan
+        allowance = tol * scale[j] + (errs[a] if np.isfinite(errs[a]) else 0.0) + (
+            errs[b] if np.isfinite(errs[b]) else 0.0)
+        if gap > allowance:
+            proven.append((j, est[a][1].name, lows[a], est[b][1].name, highs[b]))
+        elif not all(p.unique for _, p in est):
+            unknown.append(j)
+    if proven:
+        j, na, la, nb, hb = proven[0]
+        extra = f" (and {len(proven) - 1} more row(s))" if len(proven) > 1 else ""
+        return scale, spread, rel_spread, "no", (
+            f"row {j}: {na}'s price {la:.4g} vs {nb}'s {hb:.4g}, apart by "
+            f"{rel_spread[j]:.3g} of the row's price scale > tol {tol:g}{extra}: z is not a "
+            "variational equilibrium")
+    if unknown:
+        rows = sorted(set(int(j) for j in unknown))
+        return scale, spread, rel_spread, "inconclusive", (
+            f"coupled row(s) {rows}: some player's prices are not estimated or not unique")
+    return scale, spread, rel_spread, "yes", (
+        f"on every coupled row the players' prices agree within tol {tol:g} of the row's price "
+        "scale (the KKT conditions of the VI over the shared set hold with common prices)")

@@ -268,8 +268,13 @@ def coordinate_widths(
     if br is not None and np.all(np.isfinite(br)):
         # Where the best response moves an unbounded coordinate, the move is the scale:
         # it follows the variable's units and not its origin (a timestamp, a shifted price).
-        move = np.abs(np.asarray(br, dtype=float) - zi)
-        fallback = np.where(move > 0.0, move, fallback)
+        # A move at the round-off level of the numbers is no scale (a best response
+        # returned as 0.75 - 3e-16 at z = 0.75 made a width of 3e-16, and every
+        # relative test of the player noise).
+        brv = np.asarray(br, dtype=float)
+        move = np.abs(brv - zi)
+        fallback = np.where(move > round_off(np.maximum(np.abs(zi), np.abs(brv))), move,
+                            fallback)
     good = np.isfinite(width) & (width > 0.0)
     return np.where(good, width, fallback)
 

@@ -88,6 +88,12 @@ RANK_RTOL: float = 1e-9
 #: Range programs are solved for at most this many shared columns per player
 #: (two LPs each); beyond it a non-unique estimate is reported without ranges.
 MAX_RANGE_COLUMNS: int = 64
+#: Slack [relative units] added to the best fit in the range programs: the ranges are
+#: those of multipliers that fit as well as the estimate, up to this.
+RANGE_FIT: float = 1e-9
+# The range and common-price programs are in relative units (columns of unit 1-norm);
+# HiGHS's default feasibility tolerance (1e-7) would blur ranges at that level.
+_HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 
 
 def _ro(a: Any, dtype: Any = float) -> np.ndarray:
@@ -275,7 +281,7 @@ class SharedPrices:
 
 
 def _num(x: float) -> str:
-    return "n/a" if not math.isfinite(x) else f"{x:.4g}"
+    return "n/a" if math.isnan(x) else f"{x:.4g}"
 
 
 def _jsonable(obj: Any) -> Any:
@@ -329,7 +335,8 @@ def _ranges(M: np.ndarray, rhs: np.ndarray, lb: np.ndarray, ub: np.ndarray, fit:
         for sign, out in ((1.0, lo), (-1.0, hi)):
             c = np.zeros(M.shape[1])
             c[j] = sign
-            res = scipy.optimize.linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
+            res = scipy.optimize.linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs",
+                                         options=_HIGHS)
             if res.status == 3:  # unbounded in this direction
                 out[t] = -sign * np.inf
             elif res.status == 0:
@@ -339,10 +346,21 @@ def _ranges(M: np.ndarray, rhs: np.ndarray, lb: np.ndarray, ub: np.ndarray, fit:
     return lo, hi
 
 
+@dataclass(frozen=True)
+class _System:
+    """A player's scaled stationarity system ``M x + g_hat = 0`` (columns: ``cols``, then bounds)."""
+
+    M: np.ndarray
+    g_hat: np.ndarray
+    cols: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+
+
 def _player_prices(
     game: Game, k: int, z: np.ndarray, F: np.ndarray, scales: PlayerScales, tol: float,
     free: np.ndarray, shared: Polyhedron, data: dict[str, np.ndarray], involved: np.ndarray,
-) -> PlayerPrices:
+) -> tuple[PlayerPrices, _System | None]:
     name = game.players[k].name
     sl = game.slices[k]
     m_in = data["A"].shape[0]
@@ -350,10 +368,10 @@ def _player_prices(
     rhs_all = np.concatenate([data["b"], data["b_eq"]])
     r, unit = _units(rows_all, sl, scales)
     if not involved.any():
-        return _not_estimated(name, "in no shared row", unit, "not applicable")
+        return _not_estimated(name, "in no shared row", unit, "not applicable"), None
     f = free[sl]
     if not f.any():
-        return _not_estimated(name, "every coordinate of the player is excluded", unit)
+        return _not_estimated(name, "every coordinate of the player is excluded", unit), None
     width = scales.width
     delta = scales.cost_range if scales.cost_range > 0.0 else 1.0
     block = rows_all[:, sl]
@@ -404,7 +422,7 @@ def _player_prices(
             f"{cols.size} active shared row(s) and active bounds balance the player's gradient "
             "(z is not a KKT point of its problem, or it has active constraints outside the "
             "shared set)",
-            unit, active=active, residual=residual)
+            unit, active=active, residual=residual), None
     if M.shape[1]:
         s = np.linalg.svd(M, compute_uv=False)
         full_rank = M.shape[1] <= M.shape[0] and s[-1] > RANK_RTOL * s[0]
@@ -420,7 +438,7 @@ def _player_prices(
     else:
         error = float("inf")
         reason = "multipliers not unique (the active constraints' gradients are dependent)"
-        fit = residual + 1e-9
+        fit = residual + RANGE_FIT
         rng = None
         if cols.size <= MAX_RANGE_COLUMNS:
             rng = _ranges(M, -g_hat, lb, ub, fit, np.arange(cols.size))
@@ -434,8 +452,8 @@ def _player_prices(
     with np.errstate(invalid="ignore"):
         prices = rel * unit
         lower, upper = rel_lo * unit, rel_hi * unit
-    return PlayerPrices(name, "estimated", reason, prices, lower, upper, rel, residual,
-                        bool(full_rank), active, error, unit)
+    return (PlayerPrices(name, "estimated", reason, prices, lower, upper, rel, residual,
+                         bool(full_rank), active, error, unit), _System(M, g_hat, cols, lb, ub))
 
 
 def estimate_prices(
@@ -506,15 +524,22 @@ def estimate_prices(
                             "point mean nothing", players, coupled, np.full(size, np.nan),
                             np.full(size, np.nan), np.full(size, np.nan), "inconclusive",
                             "no prices", tol)
-    players = tuple(
-        _player_prices(game, k, z, F, scales[k], tol, free_mask, shared, data, involved[k])
-        for k in range(game.n_players))
+    results = [_player_prices(game, k, z, F, scales[k], tol, free_mask, shared, data, involved[k])
+               for k in range(game.n_players)]
+    players = tuple(p for p, _ in results)
     missing = [p for p, inv in zip(players, involved, strict=True)
                if inv.any() and p.status != "estimated"]
     status = "not estimated" if missing else "estimated"
     reason = (f"for {', '.join(p.name for p in missing)} (see their lines)" if missing
               else "every player in a shared row has an estimate")
     scale, spread, rel_spread, equal, why = _compare(players, involved, coupled, tol)
+    if equal == "inconclusive" and not missing:
+        # Only non-unique multipliers stand in the way: ask directly whether prices common
+        # to all players fit every player's stationarity within tol (the VI's KKT system).
+        common = _common_prices_fit([sys_ for _, sys_ in results], players, coupled,
+                                    data["A"].shape[0], tol)
+        if common is not None:
+            equal, why = common
     return SharedPrices(status, reason, players, coupled, scale, spread, rel_spread, equal, why,
                         tol)
 
@@ -566,3 +591,67 @@ def _compare(
     return scale, spread, rel_spread, "yes", (
         f"on every coupled row the players' prices agree within tol {tol:g} of the row's price "
         "scale (the KKT conditions of the VI over the shared set hold with common prices)")
+
+
+def _common_prices_fit(
+    systems: list[_System | None], players: tuple[PlayerPrices, ...], coupled: np.ndarray,
+    m_in: int, tol: float,
+) -> tuple[str, str] | None:
+    """Whether one price per coupled row fits every player's stationarity within ``tol`` (LP).
+
+    Unknowns: the common raw price of each coupled row active for every player in it
+    (a row slack for one of them has price 0 for all), and each player's other
+    columns; constraints ``|M_i x_i + g_hat_i| <= tol`` per player. Feasible: "yes";
+    infeasible: "no"; a solver failure: None.
+    """
+    common = [j for j in np.flatnonzero(coupled)
+              if all(p.active[j] for p in players if math.isfinite(p.unit[j]))]
+    index = {j: t for t, j in enumerate(common)}
+    n_var = len(common)
+    owners: list[tuple[int, list[int], list[int]]] = []
+    bounds: list[tuple[float | None, float | None]] = [
+        (0.0 if j < m_in else None, None) for j in common]
+    for i, sys_ in enumerate(systems):
+        if sys_ is None:
+            continue
+        own_cols, var_ids = [], []
+        for c, j in enumerate(sys_.cols):
+            if coupled[j]:
+                continue  # a coupled row: the common price (or 0 when not common)
+            own_cols.append(c)
+        for c in range(sys_.cols.size, sys_.M.shape[1]):
+            own_cols.append(c)
+        for c in own_cols:
+            var_ids.append(n_var)
+            lo, hi = sys_.lb[c], sys_.ub[c]
+            bounds.append((float(lo) if math.isfinite(lo) else None,
+                           float(hi) if math.isfinite(hi) else None))
+            n_var += 1
+        owners.append((i, own_cols, var_ids))
+    blocks_ub, rhs_ub = [], []
+    for i, own_cols, var_ids in owners:
+        sys_ = systems[i]
+        assert sys_ is not None
+        rows = np.zeros((sys_.M.shape[0], n_var))
+        for c, j in enumerate(sys_.cols):
+            if j in index:
+                # relative price = raw / unit_ij
+                rows[:, index[j]] = sys_.M[:, c] / players[i].unit[j]
+        for c, v in zip(own_cols, var_ids, strict=True):
+            rows[:, v] = sys_.M[:, c]
+        blocks_ub += [rows, -rows]
+        rhs_ub += [tol - sys_.g_hat, tol + sys_.g_hat]
+    if n_var == 0:
+        return None
+    res = scipy.optimize.linprog(np.zeros(n_var), A_ub=np.vstack(blocks_ub),
+                                 b_ub=np.concatenate(rhs_ub), bounds=bounds, method="highs",
+                                 options=_HIGHS)
+    if res.status == 0:
+        return "yes", (f"the multipliers are not unique, but prices common to all players fit "
+                       f"every player's stationarity within tol {tol:g} (a linear program; the "
+                       "KKT conditions of the VI over the shared set hold)")
+    if res.status == 2:
+        return "no", (f"the multipliers are not unique, and no prices common to all players fit "
+                      f"every player's stationarity within tol {tol:g} (an infeasible linear "
+                      "program): z is not a variational equilibrium")
+    return None

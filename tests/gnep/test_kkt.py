@@ -110,6 +110,19 @@ def test_matches_the_exact_lq_solver(seed):
     assert np.all(res.shared_prices * (lq.b_shared - lq.A_shared @ res.z) <= 1e-8)
 
 
+def test_to_solve_result_carries_the_multipliers():
+    # The weighted exp game above: lam and lam / 2 by hand-checked stationarity.
+    g = exp_game()
+    res = solve_kkt(g, [0.0, 0.0], variational=True, weights=[1.0, 2.0])
+    sr = res.to_solve_result()
+    assert isinstance(sr, gnep.SolveResult) and sr.status == res.status and sr.converged
+    np.testing.assert_array_equal(sr.z, res.z)
+    assert sr.method == "kkt-newton" and sr.nit == res.nit
+    assert sr.multipliers == res.multipliers
+    failed = solve_kkt(harker().game, [0.0, 0.0], variational=True, maxiter=1).to_solve_result()
+    assert failed.status == "maxiter" and failed.multipliers is None
+
+
 def test_statuses_and_errors():
     g = harker().game
     res = solve_kkt(g, [0.0, 0.0], variational=True, maxiter=1)

@@ -117,6 +117,33 @@ def test_normalized_equilibrium_with_weights_hand_solved():
         check_player_kkt(lq, ne.z, ne.multipliers)
 
 
+def test_to_solve_result_and_verify_prices_agree_with_the_hand_solution():
+    # The weighted game above: x = (-2, 4), player prices 12 and 6 (by hand).
+    lq = LQGame([[[1.0]], [[1.0]]], [[[0.0]], [[0.0]]], [[-10.0], [-10.0]], [-10, -10], [10, 10],
+                A_shared=[[1, 1]], b_shared=[2])
+    sr = solve_lq(lq, weights=[1.0, 2.0]).to_solve_result()
+    assert isinstance(sr, gnep.SolveResult) and sr.converged and sr.method == "lq-active-set"
+    np.testing.assert_allclose([m.shared[0] for m in sr.multipliers], [12.0, 6.0], atol=1e-12)
+    report = gnep.verify(lq.game(), sr.z)
+    np.testing.assert_allclose([p.prices[0] for p in report.prices.players], [12.0, 6.0],
+                               rtol=1e-9)
+    assert report.prices.equal == "no" and report.variational == "no"
+    ve = gnep.verify(lq.game(), solve_lq(lq).z)
+    np.testing.assert_allclose([p.prices[0] for p in ve.prices.players], [9.0, 9.0], rtol=1e-9)
+    assert ve.prices.equal == "yes" and ve.variational == "yes"
+
+
+def test_to_solve_result_of_a_failure_has_no_multipliers():
+    # x1 + x2 <= -1 with x >= 0: no feasible point; Lemke's ray on a monotone game proves it.
+    lq = LQGame([[[1.0]], [[1.0]]], [[[0.0]], [[0.0]]], [[-1.0], [-1.0]], [0, 0], [10, 10],
+                A_shared=[[1, 1]], b_shared=[-1])
+    res = solve_lq(lq, method="lemke")
+    assert res.status == "infeasible"
+    sr = res.to_solve_result()
+    assert sr.status == "failed" and not sr.converged and sr.multipliers is None
+    assert sr.message.startswith("infeasible")
+
+
 def test_active_set_handles_active_bounds_with_their_multipliers():
     # min 0.5 x1^2 + 3 x1 and 0.5 x2^2 - 7 x2 on [0, 5]: x = (0, 5), lower price 3, upper price 2.
     lq = LQGame([[[1.0]], [[1.0]]], [[[0.0]], [[0.0]]], [[3.0], [-7.0]], [0, 0], [5, 5])

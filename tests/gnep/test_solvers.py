@@ -222,6 +222,14 @@ def test_solve_result_validation():
         SolveResult(np.zeros(1), False, "cycle", "", 1)
     res = SolveResult(np.zeros(1), True, "converged", "ok", 1)
     assert res.success and not res.z.flags.writeable
+    assert res.multipliers is None  # the best-response schemes compute none
+    with pytest.raises(ValueError, match="PlayerMultipliers"):
+        SolveResult(np.zeros(1), True, "converged", "ok", 1, multipliers=(1.0,))
+
+
+def test_best_response_schemes_report_no_multipliers():
+    ex = examples.harker()
+    assert solve(ex.game, ex.start).multipliers is None
 
 
 # -- honest statuses (issue 10) -----------------------------------------------

@@ -269,3 +269,11 @@ def test_fk_a11_ve_prices_by_hand():
     r = verify(fk_problem("A.11").game, [0.75, 0.25])
     assert prices_of(r) == pytest.approx([0.5, 0.5], abs=1e-12)
     assert r.prices.equal == "yes" and r.variational == "yes"
+
+
+def test_a_slack_row_gets_no_price():
+    # (0.3, 0.6): the budget row has slack 0.1, both players still want more (g = -1.4,
+    # -0.8): no price may balance that; the row must not be taken as active.
+    r = verify(budget(), [0.3, 0.6])
+    assert r.verdict == "not an equilibrium"
+    assert all(p.status == "not estimated" and not p.active[0] for p in r.prices.players)

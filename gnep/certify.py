@@ -62,7 +62,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.optimize
 
-from gnep.exceptions import GNEPError
+from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.sets import Box, CvxpySet, Polyhedron
 
 if TYPE_CHECKING:
@@ -217,7 +217,10 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
         lo, up = np.where(ok, tighter_lo, lo), np.where(ok, tighter_up, up)
     # A coordinate pinned by the rows at z (a binding coupling row of a GNEP leaves the
     # player no choice there) has no size of its own: its declared bounds stand.
-    pinned = (up - lo) <= np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up)))
+    # Only a finite interval can be pinned (256 eps * inf read every half-line as pinned).
+    with np.errstate(invalid="ignore"):
+        pinned = np.isfinite(up - lo) & (
+            (up - lo) <= np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up))))
     return np.where(pinned, declared_lo, lo), np.where(pinned, declared_up, up)
 
 
@@ -325,7 +328,18 @@ def player_scales(
                     v = zi.copy()
                     v[j] = bound
                     points.append(v)
-    values = np.array([game.cost(k, game.with_block(z, k, v)) for v in points])
+    values_list = []
+    for v in points:
+        try:
+            values_list.append(game.cost(k, game.with_block(z, k, v)))
+        except InvalidInputError:
+            # A sample point outside a row-defined set (a corner of the implied box) may
+            # lie where the cost is undefined; it has no say in the cost's range over the
+            # set. Inside the set a non-finite cost is the user's error.
+            if relative_violation(game, k, v, z, width) > 0.0:
+                continue
+            raise
+    values = np.array(values_list)
     first_order = float(np.sum(np.abs(gradient) * width))
     spread = float(np.max(values) - np.min(values))
     resolution = 16.0 * _EPS * float(np.max(np.abs(values)))

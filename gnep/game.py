@@ -402,8 +402,11 @@ class Game:
 
         Uses ``Player.grad`` if given, else central finite differences with
         step ``h_k = FD_STEP * s_k``, ``s_k`` the coordinate's own scale (see
-        :data:`FD_STEP`; the cost is then evaluated at points that may lie
-        slightly outside the feasible set).
+        :data:`FD_STEP`). Within a step of a finite bound of the player's
+        set (``lower``/``upper`` of a Box or Polyhedron) the difference is
+        one-sided into the set, second order: ``(-3 f(x) + 4 f(x + h) - f(x +
+        2h)) / 2h``, so the cost is not evaluated beyond those bounds (it may
+        be beyond a polyhedron's other rows).
 
         Raises
         ------
@@ -430,9 +433,44 @@ class Game:
         g = np.empty(p.size)
         sl = self.slices[k]
         scale = _coordinate_scale(p.feasible_set, zz[sl])
+        lo = np.asarray(getattr(p.feasible_set, "lower", np.full(p.size, -np.inf)), dtype=float)
+        up = np.asarray(getattr(p.feasible_set, "upper", np.full(p.size, np.inf)), dtype=float)
+        f0: float | None = None
         for j, idx in enumerate(range(sl.start, sl.stop)):
             h = FD_STEP * scale[j]
+            # |g| bound from the first step whose difference was below round-off: a
+            # longer step carries truncation error, which must not exceed what the
+            # short step showed (at a stationary point of -log(x) + x the longer step
+            # gave 5e-5 where the short one bounded |g| by 6e-10).
+            flat_bound = np.inf
             for _ in range(FD_RETRIES + 1):
+                x = zz[idx]
+                # Next to a finite bound of the player's set, a central difference would
+                # evaluate the cost outside it (where it may not be defined: sqrt, log):
+                # a one-sided second-order difference into the set instead.
+                side = 0.0
+                if x - h < lo[j] and x + 2.0 * h <= up[j]:
+                    side = 1.0
+                elif x + h > up[j] and x - 2.0 * h >= lo[j]:
+                    side = -1.0
+                if side != 0.0:
+                    if f0 is None:
+                        f0 = self._cost_unchecked(k, zz)
+                    z1 = zz.copy()
+                    z2 = zz.copy()
+                    z1[idx] = x + side * h
+                    z2[idx] = x + side * 2.0 * h
+                    f1, f2 = self._cost_unchecked(k, z1), self._cost_unchecked(k, z2)
+                    floor = FD_MIN_ULPS * _EPS * max(abs(f0), abs(f1), abs(f2))
+                    if max(abs(f1 - f0), abs(f2 - f0)) > floor:
+                        break
+                    # |4 (f1 - f0) - (f2 - f0)| <= 5 floor over the stencil's 2 h (twice
+                    # that: the short step's own truncation error).
+                    step = abs(z1[idx] - x)
+                    if step > 0.0 and np.isinf(flat_bound):
+                        flat_bound = 2.0 * 5.0 * floor / (2.0 * step)
+                    h *= FD_GROWTH
+                    continue
                 zp = zz.copy()
                 zm = zz.copy()
                 zp[idx] += h
@@ -441,10 +479,19 @@ class Game:
                 # The cost difference must stand above the cost's round-off, else a
                 # longer step: a step below the spacing of a coordinate far from 0
                 # (z + h == z) or a large additive constant drowns the difference.
-                if abs(fp - fm) > FD_MIN_ULPS * _EPS * max(abs(fp), abs(fm)):
+                floor = FD_MIN_ULPS * _EPS * max(abs(fp), abs(fm))
+                if abs(fp - fm) > floor:
                     break
+                if zp[idx] > zm[idx] and np.isinf(flat_bound):
+                    flat_bound = 2.0 * floor / (zp[idx] - zm[idx])
                 h *= FD_GROWTH
-            g[j] = (fp - fm) / (zp[idx] - zm[idx])
+            if side != 0.0:
+                assert f0 is not None
+                # (-3 f(x) + 4 f(x + s h) - f(x + 2 s h)) / (2 s h), exact for quadratics.
+                gj = (-3.0 * f0 + 4.0 * f1 - f2) / (2.0 * (z1[idx] - x))
+            else:
+                gj = (fp - fm) / (zp[idx] - zm[idx])
+            g[j] = min(max(gj, -flat_bound), flat_bound)
         return g
 
     def pseudo_gradient(self, z: Any) -> np.ndarray:

@@ -360,3 +360,11 @@ def test_a_coordinate_pinned_by_a_binding_row_up_to_round_off_keeps_its_declared
     report = verify(build(lq), truth(lq))
     assert report.verdict == "equilibrium", report.reason
     assert report.variational == "yes"
+
+
+def test_implied_bounds_of_a_half_line_row():
+    # -x <= -1 is x >= 1: a half-line, not a coordinate pinned by its rows.
+    from gnep.certify import implied_bounds
+
+    lo, up = implied_bounds(Polyhedron(A=[[-1.0]], b=[-1.0], dim=1), np.array([1.0]), 1)
+    assert lo[0] == pytest.approx(1.0, abs=1e-12) and up[0] == np.inf

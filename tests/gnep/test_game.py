@@ -192,3 +192,37 @@ def test_player_convex_field_is_validated() -> None:
         Player("p", 1, lambda z: 0.0, box, convex="yes")  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="convex"):
         Player("p", 1, lambda z: 0.0, box, convex=1)  # type: ignore[arg-type]
+
+
+def _guarded(f, lo, hi):
+    """A cost that refuses points outside [lo, hi] (as sqrt or log would)."""
+
+    def cost(z):
+        assert lo <= z[0] <= hi, f"cost evaluated at {z[0]!r}, outside [{lo}, {hi}]"
+        return f(z[0])
+
+    return cost
+
+
+@pytest.mark.parametrize(("x", "expect"), [(0.0, -0.6), (1.0, 1.4), (0.5, 0.4)])
+def test_fd_gradient_stays_inside_the_bounds_and_is_exact_for_quadratics(x, expect):
+    # d/dx (x - 0.3)^2 = 2 (x - 0.3); the one-sided second-order stencil is exact for it.
+    p = Player("a", 1, _guarded(lambda v: (v - 0.3) ** 2, 0.0, 1.0), Box(0.0, 1.0))
+    g = Game([p]).gradient(0, [x])
+    assert g[0] == pytest.approx(expect, rel=1e-8)
+
+
+def test_fd_gradient_at_a_bound_where_the_cost_is_undefined_beyond():
+    # x^1.5 + x on [0, 1]: derivative 1.5 sqrt(x) + 1, i.e. 1 at 0 and 2.5 at 1.
+    p = Player("a", 1, _guarded(lambda v: v ** 1.5 + v, 0.0, 1.0), Box(0.0, 1.0))
+    game = Game([p])
+    assert game.gradient(0, [0.0])[0] == pytest.approx(1.0, abs=1e-2)
+    assert game.gradient(0, [1.0])[0] == pytest.approx(2.5, rel=1e-6)
+
+
+def test_fd_gradient_longer_step_cannot_exceed_what_the_short_step_showed():
+    # f = -log(x) + x at its minimizer x = 1 (f' = 0): the short step's difference is below
+    # round-off; the longer one's truncation error (about h^2 / 3) must not pass for a slope.
+    p = Player("a", 1, lambda z: -np.log(z[0]) + z[0], Box(0.5, 2.0))
+    g = Game([p]).gradient(0, [1.0])[0]
+    assert abs(g) <= 1e-8

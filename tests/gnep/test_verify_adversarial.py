@@ -204,7 +204,6 @@ def test_f9_wrong_closed_form_of_declared_nonconvex_player_not_certified():
 
 
 # F10 ------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="known limitation: central differences evaluate the cost just outside an active bound; a cost undefined there raises")
 def test_f10_boundary_equilibrium_with_fd_gradient_does_not_crash():
     p = Player("a", 1, lambda z: z[0] ** 1.5 + z[0], Box(0.0, 1.0), convex=True)
     # By hand: derivative 1.5 sqrt(x) + 1 > 0 on [0, 1]: the minimizer is 0. A verifier that
@@ -212,7 +211,6 @@ def test_f10_boundary_equilibrium_with_fd_gradient_does_not_crash():
     assert _quiet_verify(Game([p]), [0.0]).verdict in ("equilibrium", "inconclusive")
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: the cost-range sample points may lie outside a row-defined set; a cost undefined there raises")
 def test_f10_row_defined_domain_cost_does_not_crash():
     q = Player("a", 1, lambda z: -np.log(z[0]) + z[0], Polyhedron(A=[[-1.0]], b=[-1.0], dim=1),
                grad=lambda z: np.array([-1 / z[0] + 1]), convex=True)

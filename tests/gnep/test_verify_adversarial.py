@@ -215,7 +215,17 @@ def test_f10_row_defined_domain_cost_does_not_crash():
     q = Player("a", 1, lambda z: -np.log(z[0]) + z[0], Polyhedron(A=[[-1.0]], b=[-1.0], dim=1),
                grad=lambda z: np.array([-1 / z[0] + 1]), convex=True)
     # By hand: derivative -1/x + 1 = 0 at x = 1, convex: the minimizer over x >= 1 is 1.
+    # (The half-line x >= 1 was read as a pinned coordinate: 256 eps * inf >= its width.)
     assert _quiet_verify(Game([q]), [1.0]).verdict == "equilibrium"
+
+
+def test_f10_cost_undefined_at_sample_corners_outside_a_row():
+    # x1 + x2 >= 1 as a row over [0, 2]^2: the box corner (0, 0) is outside, and the cost
+    # -log(x1 + x2) is not finite there. By hand, every point with x1 + x2 = 1 minimizes
+    # -log(s) + s (convex): (0.5, 0.5) is an equilibrium, finite-difference gradient and all.
+    q = Player("a", 2, lambda z: -np.log(z[0] + z[1]) + z[0] + z[1],
+               Polyhedron(A=[[-1.0, -1.0]], b=[-1.0], lower=[0, 0], upper=[2, 2]), convex=True)
+    assert _quiet_verify(Game([q]), [0.5, 0.5]).verdict == "equilibrium"
 
 
 # F11 ------------------------------------------------------------------------------------

@@ -58,6 +58,7 @@ import zlib
 from dataclasses import dataclass, field
 from typing import Any
 
+import cvxpy as cp
 import numpy as np
 
 from gnep.certify import (
@@ -76,7 +77,7 @@ from gnep.exceptions import GNEPError, InfeasibleError, InvalidInputError
 from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
 from gnep.prices import SharedPrices, estimate_prices
-from gnep.sets import Box, Polyhedron
+from gnep.sets import Box, CvxpySet, Polyhedron
 from gnep.vi import free_mask
 
 __all__ = [
@@ -689,6 +690,22 @@ def _unit_project(
         return out
     if isinstance(fset, Box):
         out[free] = np.clip(target[free], fset.lower[free], fset.upper[free])
+        return out
+    if isinstance(fset, CvxpySet):
+        # In width units too: Clarabel's tolerances are absolute, and a disc of radius
+        # 1e-6 projected in its own units came back 1e-8 off, a false first-order residual.
+        key = ("cvxpy", id(fset), width.tobytes())
+        unit_set = cache.get(key)
+        if unit_set is None:
+            w = width.copy()
+            unit_set = CvxpySet(
+                lambda u, zz, fset=fset, w=w: fset.builder(cp.multiply(w, u), zz),
+                fset.dim, fset.bounded, parametric=fset.parametric)
+            cache[key] = unit_set
+        sub = np.where(free, target, current) / width
+        mu = metric * width ** 2
+        h = unit_set.project(sub, z_at, np.where(free, mu / np.max(mu[free]), 1.0)) * width
+        out[free] = h[free]
         return out
     if not isinstance(fset, Polyhedron):
         sub = np.where(free, target, current)

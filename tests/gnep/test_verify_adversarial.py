@@ -314,12 +314,13 @@ def test_f11_shared_budget_game_in_small_units_zero_not_certified(s):
 
 
 # F14 ------------------------------------------------------------------------------------
-_F14 = pytest.mark.xfail(strict=True, reason="known limitation: CvxpySet projections are not "
-                         "rescaled to the set's size (false 'not', not a false certificate)")
+_F14 = pytest.mark.xfail(strict=True, reason="known limitation: the cvxpy best response is "
+                         "solved in the player's own units (Clarabel's absolute tolerances at a "
+                         "1e-12 cost): 'inconclusive', not a false certificate")
 
 
-@pytest.mark.parametrize("r0", [1.0, pytest.param(1e-3, marks=_F14),
-                                pytest.param(1e-6, marks=_F14)])
+# The projection of the merit is rescaled to the set's widths (it gave a false 'not' at 1e-3).
+@pytest.mark.parametrize("r0", [1.0, 1e-3, pytest.param(1e-6, marks=_F14)])
 def test_f14_small_cvxpy_disc_minimizer_is_equilibrium(r0):
     import cvxpy as cp
 

@@ -44,13 +44,16 @@ equality prices free) gives the estimate and its residual
 
 Summary: on each row that involves two players or more (a *coupled* row) the
 prices are compared in the players' own cost units, as the VE notion does.
-"no" (unequal) when two players' ranges are apart by more than ``tol``
-times the row's price scale ``sigma_j = max_i Delta_i / r_ij`` plus the
-estimates' error (residual over the smallest singular value of ``M_i``);
-"yes" when every involved player's prices are unique and within that
-tolerance; "inconclusive" otherwise (a player not estimated, or overlapping
-ranges). Rows involving one player only (a player's own rows embedded in
-``X``) are reported but not compared.
+Player ``i`` tolerates a change of its price by ``tol * Delta_i / r_ij`` (its
+stationarity residual moves by at most ``tol`` in its own relative units)
+plus its estimate's error (residual over the smallest singular value of
+``M_i``). "no" (unequal) when the players' ranges widened by these amounts
+do not meet on some row; otherwise, when every player in a coupled row has
+an estimate, one linear program (HiGHS) asks whether prices common to all
+players fit every player's stationarity within ``tol`` at once: "yes" if
+they do (the KKT conditions of VI(F, X)), "no" if not; "inconclusive" when a
+player has no estimate. Rows involving one player only (a player's own
+rows embedded in ``X``) are reported but not compared.
 """
 
 from __future__ import annotations
@@ -190,8 +193,9 @@ class SharedPrices:
     coupled : numpy.ndarray of bool, shape (m + p,)
         Rows involving at least two players (the rows compared).
     scale : numpy.ndarray, shape (m + p,)
-        Price scale ``sigma_j = max_i Delta_i / r_ij`` over the players in the
-        row [cost units per unit of the row; mixed across players].
+        Price scale of a coupled row, ``sigma_j = min_i Delta_i / r_ij`` over
+        the players in it (the player most sensitive to a price difference)
+        [cost units per unit of the row]; NaN on other rows.
     spread : numpy.ndarray, shape (m + p,)
         Row-wise distance between the players' price ranges, ``max_i lower_ij
         - min_i upper_ij`` clipped at 0 (for unique prices ``max - min``) over
@@ -533,13 +537,14 @@ def estimate_prices(
     reason = (f"for {', '.join(p.name for p in missing)} (see their lines)" if missing
               else "every player in a shared row has an estimate")
     scale, spread, rel_spread, equal, why = _compare(players, involved, coupled, tol)
-    if equal == "inconclusive" and not missing:
-        # Only non-unique multipliers stand in the way: ask directly whether prices common
-        # to all players fit every player's stationarity within tol (the VI's KKT system).
+    if equal == "candidate":
+        # No row tells the prices apart: ask directly whether prices common to all
+        # players fit every player's stationarity within tol (the VI's KKT system), which
+        # also settles non-unique multipliers and several rows at once.
         common = _common_prices_fit([sys_ for _, sys_ in results], players, coupled,
                                     data["A"].shape[0], tol)
-        if common is not None:
-            equal, why = common
+        equal, why = common if common is not None else (
+            "inconclusive", "the linear program for common prices failed")
     return SharedPrices(status, reason, players, coupled, scale, spread, rel_spread, equal, why,
                         tol)
 
@@ -547,50 +552,52 @@ def estimate_prices(
 def _compare(
     players: tuple[PlayerPrices, ...], involved: np.ndarray, coupled: np.ndarray, tol: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, str]:
+    """Row-wise comparison; returns ``equal`` "no", "inconclusive", "not applicable" or
+    "candidate" (no row tells the prices apart: the caller's linear program decides)."""
     size = coupled.size
-    scale = np.full(size, np.nan)
     spread = np.full(size, np.nan)
     rel_spread = np.full(size, np.nan)
     if not coupled.any():
-        return scale, spread, rel_spread, "not applicable", "no shared row involves two players"
+        return (np.full(size, np.nan), spread, rel_spread, "not applicable",
+                "no shared row involves two players")
     units = np.array([np.where(inv, p.unit, np.nan) for p, inv in zip(players, involved,
                                                                        strict=True)])
-    sig = np.max(np.where(np.isfinite(units), units, 0.0), axis=0)
-    scale = np.where(coupled, sig, np.nan)
+    # The row's price scale: the smallest price unit Delta_i / r_ij among its players,
+    # the one whose stationarity a price difference disturbs most.
+    scale = np.where(coupled, np.min(np.where(np.isfinite(units), units, np.inf), axis=0),
+                     np.nan)
     proven, unknown = [], []
     for j in np.flatnonzero(coupled):
-        est = [(i, p) for i, p in enumerate(players) if involved[i, j] and p.status == "estimated"]
+        est = [p for i, p in enumerate(players) if involved[i, j] and p.status == "estimated"]
         if len(est) < int(involved[:, j].sum()):
-            unknown.append(j)
+            unknown.append(int(j))
         if len(est) < 2:
             continue
-        lows = np.array([p.lower[j] for _, p in est])
-        highs = np.array([p.upper[j] for _, p in est])
-        errs = np.array([p.error * p.unit[j] for _, p in est])
+        lows = np.array([p.lower[j] for p in est])
+        highs = np.array([p.upper[j] for p in est])
         a, b = int(np.argmax(lows)), int(np.argmin(highs))
-        gap = float(lows[a] - highs[b])
-        spread[j] = max(gap, 0.0)
+        spread[j] = max(float(lows[a] - highs[b]), 0.0)
         rel_spread[j] = spread[j] / scale[j] if scale[j] > 0.0 else np.nan
-        allowance = tol * scale[j] + (errs[a] if np.isfinite(errs[a]) else 0.0) + (
-            errs[b] if np.isfinite(errs[b]) else 0.0)
-        if gap > allowance:
-            proven.append((j, est[a][1].name, lows[a], est[b][1].name, highs[b]))
-        elif not all(p.unique for _, p in est):
-            unknown.append(j)
+        # A common price must keep each player's stationarity within tol in its own
+        # relative units: player i tolerates a change of tol * unit_ij (plus the error
+        # of its estimate). The widened ranges must meet.
+        slack = np.array([tol * p.unit[j] + (p.error * p.unit[j] if math.isfinite(p.error)
+                                             else 0.0) for p in est])
+        lo_w, hi_w = lows - slack, highs + slack
+        a, b = int(np.argmax(lo_w)), int(np.argmin(hi_w))
+        if lo_w[a] > hi_w[b]:
+            proven.append((int(j), est[a].name, float(lows[a]), est[b].name, float(highs[b])))
     if proven:
         j, na, la, nb, hb = proven[0]
         extra = f" (and {len(proven) - 1} more row(s))" if len(proven) > 1 else ""
         return scale, spread, rel_spread, "no", (
-            f"row {j}: {na}'s price {la:.4g} vs {nb}'s {hb:.4g}, apart by "
-            f"{rel_spread[j]:.3g} of the row's price scale > tol {tol:g}{extra}: z is not a "
-            "variational equilibrium")
+            f"row {j}: {na}'s price {la:.4g} vs {nb}'s {hb:.4g}, apart by {rel_spread[j]:.3g} "
+            f"of the row's price scale, more than tol {tol:g} of each player's own{extra}: z "
+            "is not a variational equilibrium")
     if unknown:
-        rows = sorted(set(int(j) for j in unknown))
         return scale, spread, rel_spread, "inconclusive", (
-            f"coupled row(s) {rows}: some player's prices are not estimated or not unique")
-    return scale, spread, rel_spread, "yes", (
-        f"on every coupled row the players' prices agree within tol {tol:g} of the row's price "
-        "scale (the KKT conditions of the VI over the shared set hold with common prices)")
+            f"coupled row(s) {sorted(set(unknown))}: some player's prices are not estimated")
+    return scale, spread, rel_spread, "candidate", ""
 
 
 def _common_prices_fit(
@@ -642,16 +649,22 @@ def _common_prices_fit(
         blocks_ub += [rows, -rows]
         rhs_ub += [tol - sys_.g_hat, tol + sys_.g_hat]
     if n_var == 0:
-        return None
+        # No active row or bound anywhere: the prices are all 0, and every player's
+        # residual was within tol already.
+        return "yes", (f"no shared row or bound is active: every price is 0 and every player's "
+                       f"stationarity holds within tol {tol:g}")
     res = scipy.optimize.linprog(np.zeros(n_var), A_ub=np.vstack(blocks_ub),
                                  b_ub=np.concatenate(rhs_ub), bounds=bounds, method="highs",
                                  options=_HIGHS)
+    unique = all(p.unique for p in players if p.status == "estimated")
     if res.status == 0:
-        return "yes", (f"the multipliers are not unique, but prices common to all players fit "
-                       f"every player's stationarity within tol {tol:g} (a linear program; the "
-                       "KKT conditions of the VI over the shared set hold)")
+        return "yes", (
+            ("the players' prices agree" if unique else "the multipliers are not unique, but")
+            + f" prices common to all players fit every player's stationarity within tol "
+            f"{tol:g} (a linear program: the KKT conditions of the VI over the shared set "
+            "hold)")
     if res.status == 2:
-        return "no", (f"the multipliers are not unique, and no prices common to all players fit "
-                      f"every player's stationarity within tol {tol:g} (an infeasible linear "
-                      "program): z is not a variational equilibrium")
+        return "no", (
+            f"no prices common to all players fit every player's stationarity within tol "
+            f"{tol:g} (an infeasible linear program): z is not a variational equilibrium")
     return None

@@ -513,10 +513,11 @@ def verify(
             residual = max(line.residual for line in lines)
 
     verdict, reason = _decide(game, lines, violations, rel, feasible, merit, problems)
-    variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines)
+    prices = estimate_prices(game, zz, F, [line.scales for line in lines], rel, free, feasible)
+    variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines,
+                                                       prices)
     players = tuple(_player_report(game, k, line, ni, float(costs[k]), violations[k], rel)
                     for k, line in enumerate(lines))
-    prices = estimate_prices(game, zz, F, [line.scales for line in lines], rel, free, feasible)
     gains = [line.gain for line in lines]
     ni_gap = float(np.sum(np.maximum(gains, 0.0))) if np.all(np.isfinite(gains)) else float("nan")
     return VerificationReport(
@@ -842,7 +843,7 @@ def _player_report(
 
 def _variational(
     game: Game, z: np.ndarray, F: np.ndarray, verdict: str, rel: float, weights: np.ndarray,
-    lines: list[_Line],
+    lines: list[_Line], prices: SharedPrices | None = None,
 ) -> tuple[str, float | None, str]:
     shared = game.shared_constraint
     if shared is None:
@@ -877,14 +878,38 @@ def _variational(
     vi_residual = float(np.max(np.abs(z - h) / width))
     if verdict == "not an equilibrium":
         return "no", vi_residual, "z is not an equilibrium"
-    if vi_residual > rel:
+    kkt = ""
+    if vi_residual > rel and prices is not None and prices.equal == "yes" and _same_bounds(game):
+        # The KKT side of the same question, solved in each player's own scales: with
+        # players' cost scales 1e8 apart the projection's metric is that ill-conditioned,
+        # and its residual is the QP solver's, not the point's.
+        kkt = (f" (the projection's residual {vi_residual:.3g} > {rel:g} is not trusted: "
+               "prices common to all players fit every player's stationarity within tol, "
+               "see prices)")
+    if vi_residual > rel and not kkt:
         why = f"VI residual over the shared set {vi_residual:.3g} > {rel:g}"
         if verdict == "equilibrium":
             why += ": a GNE but not a variational one"
         return "no", vi_residual, why
     if verdict == "equilibrium":
-        return "yes", vi_residual, "z solves VI(F, X) over the shared set X"
+        return "yes", vi_residual, "z solves VI(F, X) over the shared set X" + kkt
     return (
         "inconclusive", vi_residual,
-        "z satisfies the VI's fixed-point equation over X, but the equilibrium is not certified",
+        "z satisfies the VI's fixed-point equation over X, but the equilibrium is not certified"
+        + kkt,
     )
+
+
+def _same_bounds(game: Game) -> bool:
+    """Whether the shared set's bounds are at least as tight as each player's own.
+
+    The prices use the tighter of the two; only then is their KKT system that of VI(F, X).
+    """
+    shared = game.shared_constraint
+    assert shared is not None
+    for p, sl in zip(game.players, game.slices, strict=True):
+        fset = p.feasible_set
+        if isinstance(fset, Box | Polyhedron) and isinstance(shared, Box | Polyhedron) and (
+                np.any(shared.lower[sl] < fset.lower) or np.any(shared.upper[sl] > fset.upper)):
+            return False
+    return True

@@ -277,3 +277,63 @@ def test_a_slack_row_gets_no_price():
     r = verify(budget(), [0.3, 0.6])
     assert r.verdict == "not an equilibrium"
     assert all(p.status == "not estimated" and not p.active[0] for p in r.prices.players)
+
+
+@pytest.mark.parametrize("c1", [1e8, 1e10])
+def test_scale_ratios_far_apart_ve_and_non_ve(c1):
+    # The budget game with player 1's cost 1e8+ times player 2's. Non-VE GNE (0.3, 0.7):
+    # lam1 = 1.4 c1, lam2 = 0.6: no common price. VE: c1 (1 - a) = a, a = c1 / (1 + c1),
+    # common price 2 c1 / (1 + c1).
+    r = verify(budget(c1=c1), [0.3, 0.7])
+    assert prices_of(r) == pytest.approx([1.4 * c1, 0.6], rel=1e-9)
+    assert r.prices.equal == "no" and r.variational == "no"
+    a = c1 / (1.0 + c1)
+    r = verify(budget(c1=c1), [a, 1.0 - a])
+    assert r.verdict == "equilibrium"
+    assert r.prices.equal == "yes" and r.variational == "yes"
+    lam = 2.0 * c1 / (1.0 + c1)
+    assert prices_of(r)[1] == pytest.approx(lam, rel=1e-6)
+
+
+def test_a_near_ve_point_is_told_apart_by_the_prices():
+    # a = 0.5 + 1e-5 on the budget line: lam1 = 2 (1 - a) = 0.99998, lam2 = 2 a = 1.00002,
+    # 4e-5 apart, beyond tol = 1e-6 of either player's price unit (both of order 1).
+    a = 0.5 + 1e-5
+    r = verify(budget(), [a, 1.0 - a])
+    assert prices_of(r) == pytest.approx([2 * (1 - a), 2 * a], abs=1e-12)
+    assert r.prices.equal == "no" and r.variational == "no"
+    assert "p1" in r.prices.equal_reason and "p2" in r.prices.equal_reason
+
+
+def two_row_game(c: float) -> Game:
+    """Player 1 owns x (cost c (x - 1)^2), player 2 owns (y1, y2) (cost sum (y_k - 1)^2),
+    rows x + y1 <= 1 and x + y2 <= 1, all variables in [0, 1].
+
+    By hand at (0.5, 0.5, 0.5), a GNE (each player is held at 0.5 by the rows): player 2's
+    prices are unique, lam_A = lam_B = 2 (1 - 0.5) = 1; player 1 has one equation
+    lam_A + lam_B = 2 c (1 - 0.5) = c, so each of its prices ranges over [0, c]. Common
+    prices exist iff c = 2: the ranges meet row by row for every c >= 1, only the joint
+    program tells.
+    """
+    A = np.array([[1.0, 1.0, 0.0], [1.0, 0.0, 1.0]])
+    p1 = Player("p1", 1, lambda z: c * (z[0] - 1.0) ** 2,
+                Polyhedron(A[:, :1], lambda z: 1.0 - A[:, 1:] @ z[1:], lower=0, upper=1, dim=1),
+                grad=lambda z: np.array([2 * c * (z[0] - 1.0)]), convex=True)
+    p2 = Player("p2", 2, lambda z: float(np.sum((z[1:] - 1.0) ** 2)),
+                Polyhedron(A[:, 1:], lambda z: 1.0 - A[:, :1] @ z[:1], lower=0, upper=1, dim=2),
+                grad=lambda z: 2 * (z[1:] - 1.0), convex=True)
+    return Game([p1, p2], shared_constraint=Polyhedron(A, [1.0, 1.0], lower=0, upper=1, dim=3))
+
+
+@pytest.mark.parametrize(("c", "equal"), [(2.0, "yes"), (1.0, "no"), (2.0 + 1e-4, "no"),
+                                          (4.0, "no")])
+def test_two_rows_need_the_joint_program(c, equal):
+    r = verify(two_row_game(c), [0.5, 0.5, 0.5])
+    assert r.verdict == "equilibrium"
+    p1, p2 = r.prices.players
+    assert not p1.unique and p2.unique
+    np.testing.assert_allclose(p2.prices, [1.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(p1.lower, [0.0, 0.0], atol=1e-7)
+    np.testing.assert_allclose(p1.upper, [c, c], rtol=1e-7)
+    assert r.prices.equal == equal
+    assert r.variational == equal

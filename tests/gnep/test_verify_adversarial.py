@@ -138,8 +138,9 @@ def _harker_scaled(s1):
     return Game([P1, P2], shared_constraint=X)
 
 
-@pytest.mark.parametrize("s1", [1e7, pytest.param(1e8, marks=pytest.mark.xfail(
-    strict=True, reason="known limitation: the VI projection loses accuracy at a 1e8 ratio of the players' cost scales (false 'no', not a false certificate)"))])
+# The VI projection loses accuracy at a 1e8 ratio of the players' cost scales; the KKT side
+# (gnep.prices: common prices fit in each player's own scales) settles it.
+@pytest.mark.parametrize("s1", [1e7, 1e8, 1e10])
 def test_f6_harker_player1_scaled_10_5_is_variational(s1):
     # By hand (KKT of VI(F, X) at (10, 5)): F = (-2/3 s1, -1.75); -F = mu (1,1) + lam (1,0)
     # with mu = 1.75 >= 0, lam = 2/3 s1 - 1.75 >= 0 for s1 >= 2.625.
@@ -392,7 +393,6 @@ def _f6b_ve(J, c, lo, up, a, b):
     return sols
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: the VI projection loses accuracy at large ratios of the players' cost scales (false 'no')")
 def test_f6b_random_gnep_scaled_players_ve_is_variational():
     sizes, J, c, lo, up, a, b, sc = _f6b_data()
     D = np.repeat(sc, sizes)

@@ -566,7 +566,8 @@ def _compare(
     # the one whose stationarity a price difference disturbs most.
     scale = np.where(coupled, np.min(np.where(np.isfinite(units), units, np.inf), axis=0),
                      np.nan)
-    proven, unknown = [], []
+    proven: list[tuple[int, str, float, str, float]] = []
+    unknown: list[int] = []
     for j in np.flatnonzero(coupled):
         est = [p for i, p in enumerate(players) if involved[i, j] and p.status == "estimated"]
         if len(est) < int(involved[:, j].sum()):
@@ -588,10 +589,10 @@ def _compare(
         if lo_w[a] > hi_w[b]:
             proven.append((int(j), est[a].name, float(lows[a]), est[b].name, float(highs[b])))
     if proven:
-        j, na, la, nb, hb = proven[0]
+        row, na, la, nb, hb = proven[0]
         extra = f" (and {len(proven) - 1} more row(s))" if len(proven) > 1 else ""
         return scale, spread, rel_spread, "no", (
-            f"row {j}: {na}'s price {la:.4g} vs {nb}'s {hb:.4g}, apart by {rel_spread[j]:.3g} "
+            f"row {row}: {na}'s price {la:.4g} vs {nb}'s {hb:.4g}, apart by {rel_spread[row]:.3g} "
             f"of the row's price scale, more than tol {tol:g} of each player's own{extra}: z "
             "is not a variational equilibrium")
     if unknown:

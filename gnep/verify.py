@@ -675,6 +675,15 @@ def _block_residuals(
         line.merit = u / delta if delta > 0.0 else 0.0
 
 
+def _scaled_builder(fset: CvxpySet, w: np.ndarray) -> Any:
+    """The builder of ``{u : w * u in fset}`` (the set in units of the widths ``w``)."""
+
+    def builder(u: Any, zz: Any) -> Any:
+        return fset.builder(cp.multiply(w, u), zz)
+
+    return builder
+
+
 def _unit_project(
     fset: Any, z_at: np.ndarray | None, target: np.ndarray, metric: np.ndarray,
     width: np.ndarray, free: np.ndarray, current: np.ndarray, cache: dict[Any, Any],
@@ -695,14 +704,12 @@ def _unit_project(
     if isinstance(fset, CvxpySet):
         # In width units too: Clarabel's tolerances are absolute, and a disc of radius
         # 1e-6 projected in its own units came back 1e-8 off, a false first-order residual.
-        key = ("cvxpy", id(fset), width.tobytes())
-        unit_set = cache.get(key)
+        cvx_key = ("cvxpy", id(fset), width.tobytes())
+        unit_set = cache.get(cvx_key)
         if unit_set is None:
-            w = width.copy()
-            unit_set = CvxpySet(
-                lambda u, zz, fset=fset, w=w: fset.builder(cp.multiply(w, u), zz),
-                fset.dim, fset.bounded, parametric=fset.parametric)
-            cache[key] = unit_set
+            unit_set = CvxpySet(_scaled_builder(fset, width.copy()), fset.dim, fset.bounded,
+                                parametric=fset.parametric)
+            cache[cvx_key] = unit_set
         sub = np.where(free, target, current) / width
         mu = metric * width ** 2
         h = unit_set.project(sub, z_at, np.where(free, mu / np.max(mu[free]), 1.0)) * width

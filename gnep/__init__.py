@@ -87,6 +87,7 @@ _SUBMODULES: frozenset[str] = frozenset(
         "lq_enumerate",
         "merit",
         "multipliers",
+        "prices",
         "qp",
         "results",
         "sets",
@@ -94,6 +95,7 @@ _SUBMODULES: frozenset[str] = frozenset(
         "symbolic",
         "testproblems",
         "verify",
+        "verify_vi",
         "vi",
     }
 )

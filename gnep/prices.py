@@ -541,8 +541,10 @@ def estimate_prices(
         # No row tells the prices apart: ask directly whether prices common to all
         # players fit every player's stationarity within tol (the VI's KKT system), which
         # also settles non-unique multipliers and several rows at once.
-        common = _common_prices_fit([sys_ for _, sys_ in results], players, coupled,
-                                    data["A"].shape[0], tol)
+        common = _common_unique_prices(players, involved, coupled, tol)
+        if common is None:
+            common = _common_prices_fit([sys_ for _, sys_ in results], players, coupled,
+                                        data["A"].shape[0], tol)
         equal, why = common if common is not None else (
             "inconclusive", "the linear program for common prices failed")
     return SharedPrices(status, reason, players, coupled, scale, spread, rel_spread, equal, why,
@@ -599,6 +601,40 @@ def _compare(
         return scale, spread, rel_spread, "inconclusive", (
             f"coupled row(s) {sorted(set(unknown))}: some player's prices are not estimated")
     return scale, spread, rel_spread, "candidate", ""
+
+
+def _common_unique_prices(
+    players: tuple[PlayerPrices, ...], involved: np.ndarray, coupled: np.ndarray, tol: float,
+) -> tuple[str, str] | None:
+    """The linear program's "yes" without solving it, when unique prices make it plain.
+
+    With unique estimates of residual ``r_i`` and ``k_i`` active coupled rows per
+    player, moving each price by at most ``d u_ij``, ``d = (tol - max r_i) / max k_i``,
+    keeps every residual within ``tol`` (each price column has entries of at most 1
+    in relative units). So if, row by row, the players' prices lie within ``d u_ij`` of a
+    common value (0 on a row slack for one of them), common prices fit. None: undecided
+    here (the program decides).
+    """
+    est = [p for p in players if p.status == "estimated"]
+    if not all(p.unique for p in est):
+        return None
+    k_max = max((int(np.sum(p.active & coupled)) for p in est), default=0)
+    r_max = max((p.residual for p in est), default=0.0)
+    d = (tol - r_max) / max(k_max, 1)
+    if d <= 0.0:
+        return None
+    for j in np.flatnonzero(coupled):
+        inv = [p for i, p in enumerate(players) if involved[i, j]]
+        lo = np.array([p.prices[j] - d * p.unit[j] for p in inv])
+        hi = np.array([p.prices[j] + d * p.unit[j] for p in inv])
+        if all(p.active[j] for p in inv):
+            if np.max(lo) > np.min(hi):
+                return None
+        elif np.any(lo > 0.0) or np.any(hi < 0.0):
+            return None
+    return "yes", (f"the players' prices agree: on every coupled row they lie within tol {tol:g} "
+                   "of a common price in each player's own price unit (the KKT conditions of "
+                   "the VI over the shared set hold with common prices)")
 
 
 def _common_prices_fit(

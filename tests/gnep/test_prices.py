@@ -337,3 +337,27 @@ def test_two_rows_need_the_joint_program(c, equal):
     np.testing.assert_allclose(p1.upper, [c, c], rtol=1e-7)
     assert r.prices.equal == equal
     assert r.variational == equal
+
+
+def _pp(name, price, residual=0.0, active=True):
+    one = np.array([price])
+    return PlayerPrices(name, "estimated", "", one, one, one, one, residual, True,
+                        np.array([active]), 0.0, np.array([1.0]))
+
+
+def test_common_unique_prices_shortcut_by_hand():
+    from gnep.prices import _common_unique_prices
+
+    inv, coupled = np.ones((2, 1), bool), np.ones(1, bool)
+    # Price units 1, tol 1e-6: each player tolerates 1e-6 minus its residual.
+    assert _common_unique_prices((_pp("a", 1.0), _pp("b", 1.0 + 1.5e-6)), inv, coupled,
+                                 1e-6)[0] == "yes"
+    assert _common_unique_prices((_pp("a", 1.0), _pp("b", 1.0 + 2.5e-6)), inv, coupled,
+                                 1e-6) is None
+    assert _common_unique_prices((_pp("a", 1.0, 5e-7), _pp("b", 1.0 + 1.5e-6)), inv, coupled,
+                                 1e-6) is None
+    # A row slack for b: the common price is 0, a's must be within 1e-6 of it.
+    assert _common_unique_prices((_pp("a", 5e-7), _pp("b", 0.0, active=False)), inv, coupled,
+                                 1e-6)[0] == "yes"
+    assert _common_unique_prices((_pp("a", 2e-6), _pp("b", 0.0, active=False)), inv, coupled,
+                                 1e-6) is None

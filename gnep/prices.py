@@ -415,8 +415,12 @@ def _player_prices(
         x = np.zeros(0)
         resid = g_hat
     else:
-        sol = scipy.optimize.lsq_linear(M, -g_hat, bounds=(lb, ub), method="bvls")
-        x = np.asarray(sol.x, dtype=float)
+        if np.all(lb == 0.0) and np.all(np.isinf(ub)):
+            # Only sign-constrained columns: scipy's NNLS, an order of magnitude quicker.
+            x = np.asarray(scipy.optimize.nnls(M, -g_hat)[0], dtype=float)
+        else:
+            sol = scipy.optimize.lsq_linear(M, -g_hat, bounds=(lb, ub), method="bvls")
+            x = np.asarray(sol.x, dtype=float)
         resid = M @ x + g_hat
     residual = float(np.max(np.abs(resid), initial=0.0))
     if residual > tol:

@@ -361,3 +361,23 @@ def test_common_unique_prices_shortcut_by_hand():
                                  1e-6)[0] == "yes"
     assert _common_unique_prices((_pp("a", 2e-6), _pp("b", 0.0, active=False)), inv, coupled,
                                  1e-6) is None
+
+
+def test_equality_row_prices_may_be_negative():
+    # x1 + x2 = 1 (an equality), cost_i = x_i^2 on [0, 1]: at (0.5, 0.5) g_i = 1, so
+    # 1 + nu_i = 0: nu_i = -1 for both (the players would pay to be allowed less).
+    # At (0.3, 0.7): nu1 = -0.6, nu2 = -1.4.
+    p1 = Player("p1", 1, lambda z: z[0] ** 2,
+                Polyhedron(A_eq=[[1.0]], b_eq=lambda z: [1.0 - z[1]], lower=0, upper=1, dim=1),
+                grad=lambda z: np.array([2 * z[0]]), convex=True)
+    p2 = Player("p2", 1, lambda z: z[1] ** 2,
+                Polyhedron(A_eq=[[1.0]], b_eq=lambda z: [1.0 - z[0]], lower=0, upper=1, dim=1),
+                grad=lambda z: np.array([2 * z[1]]), convex=True)
+    g = Game([p1, p2], shared_constraint=Polyhedron(A_eq=[[1.0, 1.0]], b_eq=[1.0], lower=0,
+                                                     upper=1, dim=2))
+    r = verify(g, [0.5, 0.5])
+    assert prices_of(r) == pytest.approx([-1.0, -1.0], abs=1e-12)
+    assert r.prices.equal == "yes" and r.variational == "yes"
+    r = verify(g, [0.3, 0.7])
+    assert prices_of(r) == pytest.approx([-0.6, -1.4], abs=1e-12)
+    assert r.prices.equal == "no" and r.variational == "no"

@@ -282,6 +282,66 @@ def coordinate_widths(
     return np.where(good, width, fallback)
 
 
+def _newton_widths(
+    game: Game, k: int, z: np.ndarray, g: np.ndarray, width: np.ndarray, lo: np.ndarray,
+    up: np.ndarray, br: np.ndarray, free: np.ndarray,
+) -> np.ndarray:
+    """Widths of unbounded coordinates the best response left where they were.
+
+    The fallback ``|z_k|`` (or 1) follows the variable's origin, not its units: at
+    ``z_k = 0`` a cost whose minimizer is ``1e-9`` away read as an equilibrium in one
+    unit and not in another (F5). Where the cost still slopes into an unbounded
+    direction, the Newton step ``|g_k| / c_k`` (``c_k`` the cost's curvature along the
+    coordinate, a secant of the gradient) is a scale that moves with the variable's
+    units and the cost's, and not with shifts. It is used only above the round-off of
+    ``z_k`` (a gradient of round-off size at a computed minimizer gives no scale) and,
+    for finite-difference gradients, when the decrease it predicts, ``g_k^2 / (2 c_k)``,
+    stands above the cost's floating-point resolution.
+    """
+    sl = game.slices[k]
+    zi = z[sl]
+    out = width.copy()
+    unmoved = np.abs(br - zi) <= round_off(np.maximum(np.abs(zi), np.abs(br)))
+    descent = -np.sign(g)
+    open_side = np.where(descent > 0, ~np.isfinite(up), ~np.isfinite(lo))
+    candidates = np.flatnonzero(free & unmoved & (g != 0.0) & open_side
+                                & ~(np.isfinite(lo) & np.isfinite(up)))
+    if candidates.size == 0:
+        return out
+    from gnep.game import FD_STEP  # gnep.game imports this module's users: import late
+
+    resolution = 16.0 * _EPS * abs(game.cost(k, z))
+    for j in candidates:
+        idx = sl.start + int(j)
+        step = float(width[j])
+        ok = False
+        for h_frac in (FD_STEP, 0.5):
+            h = h_frac * step
+            zp = z.copy()
+            zp[idx] += descent[j] * h
+            if zp[idx] == z[idx]:
+                break
+            try:
+                gp = game.gradient(k, zp)[j]
+            except GNEPError:
+                break
+            curvature = (gp - g[j]) / (zp[idx] - z[idx])
+            if not (np.isfinite(curvature) and curvature > 0.0):
+                break
+            step = abs(float(g[j])) / float(curvature)
+            ok = True
+        if not ok or not np.isfinite(step):
+            continue
+        gain = 0.5 * float(g[j]) ** 2 / float(curvature)
+        # A finite-difference gradient is noise below the cost's resolution; the user's
+        # gradient is not (checking it against the cost's resolution would tie the verdict
+        # to an additive constant of the cost).
+        exact = game.players[k].grad is not None
+        if step > round_off(abs(zi[j]) + step) and (exact or gain > resolution):
+            out[j] = step
+    return out
+
+
 def player_scales(
     game: Game, k: int, z: np.ndarray, gradient: np.ndarray, br: np.ndarray | None = None,
     free: np.ndarray | None = None,
@@ -318,6 +378,9 @@ def player_scales(
     width = coordinate_widths(game, k, z, br, (lo, up))
     zi = z[sl]
     move = np.ones(p.size, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+    if br is not None and np.all(np.isfinite(br)):
+        width = _newton_widths(game, k, z, np.asarray(gradient, dtype=float), width, lo, up,
+                               np.asarray(br, dtype=float), move)
     low = np.where(move, np.where(np.isfinite(lo), lo, zi - width), zi)
     high = np.where(move, np.where(np.isfinite(up), up, zi + width), zi)
     points = [zi, low, high]

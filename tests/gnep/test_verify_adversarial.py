@@ -107,15 +107,26 @@ def test_f4_nonsmooth_convex_fd_gradient_no_false_certificate(tol):
 
 
 # F5 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="known limitation: an unbounded coordinate at z = 0 whose best response does not move it keeps the absolute width 1: the verdict (never 'equilibrium' here) varies between 'not' and 'inconclusive' with the units")
 def test_f5_unbounded_coordinate_verdict_invariant_under_rescaling():
+    # An unbounded coordinate at z = 0 that the best response does not move used to keep
+    # the absolute width 1; the Newton step |g| / c (here the distance a s to the
+    # minimizer) is its scale now, whatever the units: "not an equilibrium" in all three.
     a = 1e-9
     verdicts = []
     for s in (1e-6, 1.0, 1e6):  # y = s * x: the same game in other units
         p = Player("a", 1, lambda z, s=s: (z[0] / s - a) ** 2, Box(-np.inf, np.inf),
                    grad=lambda z, s=s: np.array([2 * (z[0] / s - a) / s]), convex=True)
         verdicts.append(_quiet_verify(Game([p]), [0.0]).verdict)
-    assert len(set(verdicts)) == 1, verdicts
+    assert verdicts == ["not an equilibrium"] * 3, verdicts
+
+
+@pytest.mark.parametrize("s", [1e-6, 1.0, 1e6])
+def test_f5_unbounded_minimizer_in_any_units_is_equilibrium(s):
+    # The Newton-step width must not turn a gradient of round-off size into a scale: the
+    # exact minimizer 0.75 s of (x / s - 0.75)^2 over R stays an equilibrium.
+    p = Player("a", 1, lambda z: (z[0] / s - 0.75) ** 2, Box(-np.inf, np.inf),
+               grad=lambda z: np.array([2 * (z[0] / s - 0.75) / s]), convex=True)
+    assert _quiet_verify(Game([p]), [0.75 * s]).verdict == "equilibrium"
 
 
 def test_f5_full_gain_on_unbounded_set_not_certified():
@@ -493,3 +504,22 @@ def test_a_convex_player_on_an_unbounded_set_is_certified_at_its_minimizer():
     v = np.array([8 / 3, -10 / 3])
     assert _quiet_verify(Game([p]), v).verdict == "equilibrium"
     assert _quiet_verify(Game([p]), v + np.array([0.1, 0.0])).verdict == "not an equilibrium"
+
+
+@pytest.mark.parametrize("C", [0.0, 1.0, 1e6])
+def test_f5_unbounded_coordinate_verdict_invariant_under_cost_offset(C):
+    # (x - 1e-9)^2 + C over R at 0, exact gradient: the minimizer is 1e-9 away, the only
+    # scale there is; an offset of the cost must not change "not an equilibrium".
+    p = Player("a", 1, lambda z: (z[0] - 1e-9) ** 2 + C, Box(-np.inf, np.inf),
+               grad=lambda z: np.array([2 * (z[0] - 1e-9)]), convex=True)
+    assert _quiet_verify(Game([p]), [0.0]).verdict == "not an equilibrium"
+
+
+@pytest.mark.parametrize(("z0", "m"), [(0.75, 0.75), (0.1 + 0.2, 0.3)])
+def test_f5_unbounded_minimizer_with_fd_or_round_off_gradient_is_equilibrium(z0, m):
+    # (x - m)^2 + 3 over R at its minimizer (0.1 + 0.2 differs from 0.3 by round-off), with
+    # and without a gradient: no scale may come from a gradient of noise size.
+    for grad in (None, lambda z: np.array([2 * (z[0] - m)])):
+        p = Player("a", 1, lambda z: (z[0] - m) ** 2 + 3.0, Box(-np.inf, np.inf),
+                   grad=grad, convex=True)
+        assert _quiet_verify(Game([p]), [z0]).verdict == "equilibrium", grad

@@ -105,6 +105,7 @@ __all__ = [
     "UNBOUNDED_GROWTH",
     "BestResponse",
     "compute_best_response",
+    "scaled_cvxpy_best_response",
 ]
 
 #: Relative feasibility tolerance for accepting a best response.
@@ -408,6 +409,64 @@ def _cvxpy(game: Game, i: int, z: np.ndarray, proximal: float) -> BestResponse:
         cost = game.cost(i, game.with_block(z, i, v))
         return BestResponse(v, cost, tag.split(":", 1)[1], f"cvxpy-{solver.lower()}")
     raise SolverError("; ".join(errors))
+
+
+def scaled_cvxpy_best_response(
+    game: Game, i: int, z: np.ndarray, width: np.ndarray, cost_scale: float
+) -> BestResponse | None:
+    """Player ``i``'s cvxpy best response solved in its own scales, or None.
+
+    The variable is ``v = z_i + width * u`` and the objective ``cvxpy_cost / cost_scale``:
+    Clarabel's termination tolerances are absolute, and a player whose set and cost are
+    tiny in their units (a disc of radius 1e-6, costs of 1e-12) otherwise gets a
+    "solution" worse than its current block. Used by :func:`gnep.nikaido_isoda` (and so
+    by :func:`gnep.verify`) when the plain best response failed or came back worse than
+    staying put; the answer passes the same checks (feasibility, no worse than the
+    current block). None when the player has no ``cvxpy_cost`` or the solve fails.
+
+    Parameters
+    ----------
+    game : Game
+    i : int
+        Player index.
+    z : numpy.ndarray
+        Validated stacked vector.
+    width : numpy.ndarray
+        Positive scale of each own coordinate [units of the variables].
+    cost_scale : float
+        Positive scale of the cost [units of the cost].
+
+    Returns
+    -------
+    BestResponse or None
+    """
+    player = game.players[i]
+    if player.cvxpy_cost is None or not (cost_scale > 0.0 and np.isfinite(cost_scale)):
+        return None
+    w = np.asarray(width, dtype=float)
+    if w.shape != (player.size,) or not np.all(np.isfinite(w) & (w > 0.0)):
+        return None
+    centre = z[game.slices[i]].copy()
+    zro = z.copy()
+    zro.setflags(write=False)
+    u = cp.Variable(player.size)
+    v_expr = centre + cp.multiply(w, u)
+    try:
+        expr = _scalar_cost(player.name, player.cvxpy_cost(v_expr, zro)) / cost_scale
+        problem = cp.Problem(cp.Minimize(expr), player.feasible_set.constraints(v_expr, z))
+        if not problem.is_dcp():
+            return None
+        tag = solve_cvxpy(problem, f"scaled best response of player {player.name!r}",
+                          ("CLARABEL",), accept_inaccurate=False)
+        if u.value is None:
+            return None
+        v = _accept(game, i, z, centre + w * np.asarray(u.value, dtype=float), 0.0,
+                    "cvxpy-clarabel-scaled")
+        v = _no_worse_than_current(game, i, z, v, 0.0, "cvxpy-clarabel-scaled")
+    except (GNEPError, cp.error.SolverError, cp.error.DCPError, ValueError, ArithmeticError):
+        return None
+    return BestResponse(v, game.cost(i, game.with_block(z, i, v)), tag.split(":", 1)[1],
+                        "cvxpy-clarabel-scaled")
 
 
 def _empty_message(game: Game, i: int, z: np.ndarray, exc: Exception | str) -> str:

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from gnep.best_response import scaled_cvxpy_best_response
 from gnep.certify import PlayerScales, player_scales, relative_violation
 from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.game import Game
@@ -331,6 +332,28 @@ def _free_violation(game: Game, z: np.ndarray, free: np.ndarray) -> float:
     return float(worst)
 
 
+def _judge(
+    game: Game, k: int, zz: np.ndarray, v: np.ndarray, method: str, cost: float, tol_k: float,
+    rel: float, scales_k: PlayerScales, viols: np.ndarray, br_costs: np.ndarray,
+    raw: np.ndarray, gains: np.ndarray,
+) -> tuple[str, str]:
+    """Status and message of player ``k``'s best response ``v`` (fills the arrays' entry k)."""
+    p = game.players[k]
+    if v.shape != (p.size,) or not np.all(np.isfinite(v)):
+        viols[k] = br_costs[k] = raw[k] = gains[k] = np.nan
+        return "failed", f"best response is not a finite vector of size {p.size}: {v!r}"
+    z_br = game.with_block(zz, k, v)
+    viols[k] = relative_violation(game, k, v, zz, scales_k.width)
+    br_costs[k] = game.cost(k, z_br)
+    raw[k] = cost - br_costs[k]
+    gains[k] = max(raw[k], 0.0) if raw[k] >= -tol_k else raw[k]
+    if viols[k] > max(rel, 1e-7):
+        return "infeasible", f"{method}: best response violates S_i(z) by {viols[k]:.3g}"
+    if raw[k] < -tol_k:
+        return "not optimal", f"{method}: best response costs {br_costs[k]!r} > current {cost!r}"
+    return "ok", method
+
+
 def nikaido_isoda(
     game: Game, z: Any, *, tol: float = 1e-9, scales: Sequence[PlayerScales] | None = None
 ) -> NIResult:
@@ -355,7 +378,10 @@ def nikaido_isoda(
         status ``"not optimal"``. A best response whose violation of
         ``S_i(z)``, relative to the set's size
         (:func:`gnep.certify.relative_violation`), exceeds ``max(tol, 1e-7)``
-        gets status ``"infeasible"``.
+        gets status ``"infeasible"``. A player with a ``cvxpy_cost`` whose best
+        response fails or gets one of these statuses is solved once more in its
+        own scales (:func:`gnep.best_response.scaled_cvxpy_best_response`), and
+        that answer is judged the same way.
     scales : sequence of PlayerScales, optional
         The players' scales at ``z`` if already computed (one per player).
 
@@ -386,34 +412,29 @@ def nikaido_isoda(
     responses: list[np.ndarray] = []
     for k, p in enumerate(game.players):
         try:
-            br = game.best_response(k, zz)
+            br: Any = game.best_response(k, zz)
+            failure = ""
         except GNEPError as exc:
-            statuses.append("failed")
-            messages.append(f"{type(exc).__name__}: {exc}")
-            responses.append(np.full(p.size, np.nan))
-            continue
-        v = np.asarray(br.v, dtype=float)
+            br, failure = None, f"{type(exc).__name__}: {exc}"
+        for attempt in range(2):
+            if br is None:
+                status, message, v = "failed", failure, np.full(p.size, np.nan)
+            else:
+                v = np.asarray(br.v, dtype=float)
+                status, message = _judge(game, k, zz, v, br.method, costs[k], tols[k], rel,
+                                         scales[k], viols, br_costs, raw, gains)
+            if status == "ok" or attempt == 1 or p.cvxpy_cost is None:
+                break
+            # The plain cvxpy problem is in the player's units; Clarabel's absolute
+            # tolerances fail tiny sets and costs. Once more in the player's own scales.
+            retry = scaled_cvxpy_best_response(game, k, zz, scales[k].width,
+                                               max(scales[k].cost_range, scales[k].resolution))
+            if retry is None:
+                break
+            br = retry
+        statuses.append(status)
+        messages.append(message)
         responses.append(v)
-        if v.shape != (p.size,) or not np.all(np.isfinite(v)):
-            statuses.append("failed")
-            messages.append(f"best response is not a finite vector of size {p.size}: {v!r}")
-            continue
-        z_br = game.with_block(zz, k, v)
-        viols[k] = relative_violation(game, k, v, zz, scales[k].width)
-        br_costs[k] = game.cost(k, z_br)
-        raw[k] = costs[k] - br_costs[k]
-        gains[k] = max(raw[k], 0.0) if raw[k] >= -tols[k] else raw[k]
-        if viols[k] > max(rel, 1e-7):
-            statuses.append("infeasible")
-            messages.append(f"{br.method}: best response violates S_i(z) by {viols[k]:.3g}")
-        elif raw[k] < -tols[k]:
-            statuses.append("not optimal")
-            messages.append(
-                f"{br.method}: best response costs {br_costs[k]!r} > current {costs[k]!r}"
-            )
-        else:
-            statuses.append("ok")
-            messages.append(br.method)
     value = float(np.sum(gains)) if "failed" not in statuses else float("nan")
     return NIResult(
         value=value,

@@ -298,3 +298,23 @@ def test_best_response_module_does_not_import_game():
         node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module
     }
     assert not any(name.endswith("game") for name in imported)
+
+
+def test_scaled_cvxpy_best_response_of_a_tiny_disc():
+    import cvxpy as cp
+
+    from gnep.best_response import scaled_cvxpy_best_response
+    from gnep.sets import CvxpySet
+
+    r0 = 1e-6
+    t = np.array([2 * r0, 0.0])
+    S = CvxpySet(lambda v, z: [cp.norm(v, 2) <= r0], 2, bounded=True)
+    p = Player("a", 2, lambda z: float((z[0] - t[0]) ** 2 + z[1] ** 2), S,
+               cvxpy_cost=lambda v, z: cp.sum_squares(v - t), convex=True)
+    g = Game([p])
+    # By hand: the point of the disc nearest to (2 r0, 0) is (r0, 0).
+    br = scaled_cvxpy_best_response(g, 0, np.array([0.0, r0]), np.full(2, 2 * r0), 4 * r0 ** 2)
+    assert br is not None and br.method == "cvxpy-clarabel-scaled"
+    np.testing.assert_allclose(br.v, [r0, 0.0], atol=1e-6 * r0)
+    bare = Player("b", 2, p.cost, S)
+    assert scaled_cvxpy_best_response(Game([bare]), 0, np.zeros(2), np.ones(2), 1.0) is None

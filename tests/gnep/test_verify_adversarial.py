@@ -326,13 +326,9 @@ def test_f11_shared_budget_game_in_small_units_zero_not_certified(s):
 
 
 # F14 ------------------------------------------------------------------------------------
-_F14 = pytest.mark.xfail(strict=True, reason="known limitation: the cvxpy best response is "
-                         "solved in the player's own units (Clarabel's absolute tolerances at a "
-                         "1e-12 cost): 'inconclusive', not a false certificate")
-
-
-# The projection of the merit is rescaled to the set's widths (it gave a false 'not' at 1e-3).
-@pytest.mark.parametrize("r0", [1.0, 1e-3, pytest.param(1e-6, marks=_F14)])
+# The merit's projection and, when the plain one fails, the cvxpy best response are solved in
+# the set's widths and the cost's range (both gave false "not"/"inconclusive" at 1e-3, 1e-6).
+@pytest.mark.parametrize("r0", [1.0, 1e-3, 1e-6])
 def test_f14_small_cvxpy_disc_minimizer_is_equilibrium(r0):
     import cvxpy as cp
 
@@ -523,3 +519,23 @@ def test_f5_unbounded_minimizer_with_fd_or_round_off_gradient_is_equilibrium(z0,
         p = Player("a", 1, lambda z: (z[0] - m) ** 2 + 3.0, Box(-np.inf, np.inf),
                    grad=grad, convex=True)
         assert _quiet_verify(Game([p]), [z0]).verdict == "equilibrium", grad
+
+
+@pytest.mark.parametrize("r0", [1.0, 1e-6])
+def test_f14_small_cvxpy_disc_non_minimizer_is_not_an_equilibrium(r0):
+    import cvxpy as cp
+
+    from gnep import CvxpySet
+
+    t = np.array([2 * r0, 0.0])
+    S = CvxpySet(lambda v, z: [cp.norm(v, 2) <= r0], 2, bounded=True)
+    p = Player("a", 2, lambda z: float((z[0] - t[0]) ** 2 + z[1] ** 2), S,
+               grad=lambda z: 2 * (np.asarray(z[:2]) - t),
+               cvxpy_cost=lambda v, z: cp.sum_squares(v - t), convex=True)
+    # By hand: at (0, r0) the cost is 5 r0^2, at the minimizer (r0, 0) it is r0^2.
+    r = _quiet_verify(Game([p]), [0.0, r0])
+    assert r.verdict == "not an equilibrium"
+    # The gain found is achieved by a feasible witness: above eps, at most the true 4 r0^2
+    # (the plain best response, in the player's units, may stop short of the minimizer).
+    gain = r.players[0].deviation_gain
+    assert r.players[0].tolerance < gain <= 4 * r0 ** 2 * (1 + 1e-6)

@@ -9,7 +9,10 @@ Scales (:func:`player_scales`), all derived from the player's own data:
 * ``width_k`` of each own coordinate: ``upper_k - lower_k`` of its set when
   finite and positive, the bounds first tightened through a polyhedron's
   rows (:func:`implied_bounds`); otherwise the distance the best response
-  moves the coordinate, when it moves it; otherwise the largest of ``|z_k|``, ``|br_k|`` and the
+  moves the coordinate, when it moves it beyond round-off; otherwise, where
+  the cost still slopes into an unbounded direction, the Newton step
+  ``|g_k| / c_k`` (``c_k`` the curvature along the coordinate; see
+  ``_newton_widths``); otherwise the largest of ``|z_k|`` and the
   finite bounds, and ``1`` only when all of these are 0 (the one place an
   absolute number enters; it is reported as ``width``);
 * ``cost_range`` ``Delta_i``: the spread of the player's cost over points of

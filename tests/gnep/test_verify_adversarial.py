@@ -328,7 +328,9 @@ def test_f11_shared_budget_game_in_small_units_zero_not_certified(s):
 # F14 ------------------------------------------------------------------------------------
 # The merit's projection and, when the plain one fails, the cvxpy best response are solved in
 # the set's widths and the cost's range (both gave false "not"/"inconclusive" at 1e-3, 1e-6).
-@pytest.mark.parametrize("r0", [1.0, 1e-3, 1e-6])
+@pytest.mark.parametrize("r0", [1.0, 1e-3, 1e-6, pytest.param(1e-9, marks=pytest.mark.xfail(
+    strict=True, reason="known limitation: at radius 1e-9 the disc's extent programs and the "
+    "best response lose accuracy: 'inconclusive', not a false certificate"))])
 def test_f14_small_cvxpy_disc_minimizer_is_equilibrium(r0):
     import cvxpy as cp
 

@@ -88,9 +88,10 @@ EQUAL_PRICES: tuple[str, ...] = ("yes", "no", "inconclusive", "not applicable")
 #: fraction of its largest (its columns have unit 1-norm, so the ratio is
 #: scale-free).
 RANK_RTOL: float = 1e-9
-#: Range programs are solved for at most this many shared columns per player
-#: (two LPs each); beyond it a non-unique estimate is reported without ranges.
-MAX_RANGE_COLUMNS: int = 64
+#: Range programs are solved for at most this many active coupled rows per player
+#: (two LPs each); beyond it a non-unique estimate is reported without ranges (the
+#: joint common-price program still decides ``equal``).
+MAX_RANGE_COLUMNS: int = 16
 #: Slack [relative units] added to the best fit in the range programs: the ranges are
 #: those of multipliers that fit as well as the estimate, up to this.
 RANGE_FIT: float = 1e-9
@@ -128,7 +129,11 @@ class PlayerPrices:
         the least-squares choice (a point of the ``lower``..``upper`` ranges).
     lower, upper : numpy.ndarray, shape (m + p,)
         Range of each price over all multipliers that fit as well (equal to
-        ``prices`` when unique; NaN where unknown, ±inf when unbounded).
+        ``prices`` when unique). When not unique, computed for the active rows
+        shared with another player; elsewhere (and beyond
+        :data:`MAX_RANGE_COLUMNS`) only the sign is known: ``[0, inf]`` for an
+        inequality row, ``[-inf, inf]`` for an equality. NaN on rows that do
+        not involve the player, ±inf where unbounded.
     relative : numpy.ndarray, shape (m + p,)
         ``prices * r_ij / Delta_i`` [dimensionless]: invariant under scaling
         the player's cost and under rescaling its variables with the set.
@@ -364,6 +369,7 @@ class _System:
 def _player_prices(
     game: Game, k: int, z: np.ndarray, F: np.ndarray, scales: PlayerScales, tol: float,
     free: np.ndarray, shared: Polyhedron, data: dict[str, np.ndarray], involved: np.ndarray,
+    coupled: np.ndarray,
 ) -> tuple[PlayerPrices, _System | None]:
     name = game.players[k].name
     sl = game.slices[k]
@@ -447,16 +453,20 @@ def _player_prices(
         error = float("inf")
         reason = "multipliers not unique (the active constraints' gradients are dependent)"
         fit = residual + RANGE_FIT
+        # Ranges of the rows the comparison reads (those two players or more share),
+        # two LPs each; beyond MAX_RANGE_COLUMNS the joint program alone decides.
+        wanted = np.flatnonzero(coupled[cols])
+        rel_lo[cols], rel_hi[cols] = -np.inf, np.inf
+        rel_lo[cols[cols < m_in]] = 0.0
         rng = None
-        if cols.size <= MAX_RANGE_COLUMNS:
-            rng = _ranges(M, -g_hat, lb, ub, fit, np.arange(cols.size))
+        if 0 < wanted.size <= MAX_RANGE_COLUMNS:
+            rng = _ranges(M, -g_hat, lb, ub, fit, wanted)
         if rng is None:
-            rel_lo[cols], rel_hi[cols] = -np.inf, np.inf
-            rel_lo[cols[cols < m_in]] = 0.0
             reason += "; price ranges not computed"
         else:
-            rel_lo[cols], rel_hi[cols] = rng
-            reason += "; each price's range over the multipliers that fit is reported"
+            rel_lo[cols[wanted]], rel_hi[cols[wanted]] = rng
+            reason += ("; the range of each shared price over the multipliers that fit is "
+                       "reported")
     with np.errstate(invalid="ignore"):
         prices = rel * unit
         lower, upper = rel_lo * unit, rel_hi * unit
@@ -532,7 +542,8 @@ def estimate_prices(
                             "point mean nothing", players, coupled, np.full(size, np.nan),
                             np.full(size, np.nan), np.full(size, np.nan), "inconclusive",
                             "no prices", tol)
-    results = [_player_prices(game, k, z, F, scales[k], tol, free_mask, shared, data, involved[k])
+    results = [_player_prices(game, k, z, F, scales[k], tol, free_mask, shared, data, involved[k],
+                              coupled)
                for k in range(game.n_players)]
     players = tuple(p for p, _ in results)
     missing = [p for p, inv in zip(players, involved, strict=True)

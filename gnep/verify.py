@@ -250,8 +250,8 @@ class VerificationReport:
         For a game with a ``shared_constraint``: each player's prices
         (multipliers) of the shared rows at ``z``, estimated from its own
         stationarity, and whether they are equal (:mod:`gnep.prices`); None
-        without a shared constraint. Equal prices are the KKT side of
-        ``variational``.
+        without a shared constraint (or with ``prices=False``). Equal prices
+        are the KKT side of ``variational``.
     """
 
     concept: str
@@ -404,6 +404,7 @@ def verify(
     merit: bool = True,
     exclude: Any | None = None,
     seed: int = 0,
+    prices: bool = True,
 ) -> VerificationReport:
     """Check numerically whether ``z`` is a (generalized) Nash equilibrium of ``game``.
 
@@ -429,6 +430,12 @@ def verify(
         to :func:`gnep.merit.regularized_gap`).
     seed : int, optional
         Seed of the global search for better responses of local-only players.
+    prices : bool, optional
+        Estimate each player's prices of the shared rows (games with a
+        ``shared_constraint``; :mod:`gnep.prices`). A few small least-squares
+        solves, and linear programs where the multipliers are not unique;
+        False skips them (``VerificationReport.prices`` is None, and
+        ``variational`` rests on the projection alone).
 
     Returns
     -------
@@ -510,9 +517,10 @@ def verify(
             residual = max(line.residual for line in lines)
 
     verdict, reason = _decide(game, lines, violations, rel, feasible, merit, problems)
-    prices = estimate_prices(game, zz, F, [line.scales for line in lines], rel, free, feasible)
+    shared_prices = (estimate_prices(game, zz, F, [line.scales for line in lines], rel, free,
+                                     feasible) if prices else None)
     variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines,
-                                                       prices)
+                                                       shared_prices)
     players = tuple(_player_report(game, k, line, ni, float(costs[k]), violations[k], rel)
                     for k, line in enumerate(lines))
     gains = [line.gain for line in lines]
@@ -539,7 +547,7 @@ def verify(
         z=zz,
         game=game.name,
         merit_status=merit_status,
-        prices=prices,
+        prices=shared_prices,
     )
 
 

@@ -381,3 +381,9 @@ def test_equality_row_prices_may_be_negative():
     r = verify(g, [0.3, 0.7])
     assert prices_of(r) == pytest.approx([-0.6, -1.4], abs=1e-12)
     assert r.prices.equal == "no" and r.variational == "no"
+
+
+def test_prices_can_be_skipped():
+    r = verify(budget(), [0.3, 0.7], prices=False)
+    assert r.prices is None and r.variational == "no"
+    assert "shared prices" not in str(r)

@@ -255,7 +255,8 @@ class SharedPrices:
             if p.status == "estimated":
                 shown = ", ".join(
                     f"row {j}: {_num(p.prices[j])}"
-                    + ("" if p.unique else f" [{_num(p.lower[j])}, {_num(p.upper[j])}]")
+                    + (" (slack row)" if not p.active[j] else
+                       "" if p.unique else f" [{_num(p.lower[j])}, {_num(p.upper[j])}]")
                     for j in np.flatnonzero(np.isfinite(p.unit))
                 )
                 out.append(f"  {p.name:<12} {shown or 'no shared row'} "
@@ -445,10 +446,11 @@ def _player_prices(
     rel = np.where(involved, 0.0, np.nan)
     rel[cols] = x[:cols.size]
     rel_lo, rel_hi = rel.copy(), rel.copy()
+    slack_rows = int(np.sum(involved & ~active))
     if full_rank:
         error = residual * math.sqrt(max(M.shape[0], 1)) / (s[-1] if s.size else 1.0)
-        reason = (f"unique multipliers of {cols.size} active shared row(s) "
-                  f"(BVLS on the player's stationarity)")
+        reason = (f"unique multipliers of {cols.size} active shared row(s) (least squares "
+                  "on the player's stationarity)")
     else:
         error = float("inf")
         reason = "multipliers not unique (the active constraints' gradients are dependent)"
@@ -467,6 +469,8 @@ def _player_prices(
             rel_lo[cols[wanted]], rel_hi[cols[wanted]] = rng
             reason += ("; the range of each shared price over the multipliers that fit is "
                        "reported")
+    if slack_rows:
+        reason += f"; {slack_rows} slack row(s): price 0 by complementarity"
     with np.errstate(invalid="ignore"):
         prices = rel * unit
         lower, upper = rel_lo * unit, rel_hi * unit

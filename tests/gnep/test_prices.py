@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from gnep import examples, solve_kkt, solve_lq
 from gnep.game import Game, Player
-from gnep.lq import LQGame
+from gnep.lq import LQGame, random_lq_game
 from gnep.prices import EQUAL_PRICES, PRICE_STATUSES, PlayerPrices, SharedPrices
 from gnep.sets import Box, CvxpySet, Polyhedron
 from gnep.verify import verify
@@ -387,3 +387,23 @@ def test_prices_can_be_skipped():
     r = verify(budget(), [0.3, 0.7], prices=False)
     assert r.prices is None and r.variational == "no"
     assert "shared prices" not in str(r)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 3, 7, 9, 10])  # seeds whose VE has a positive price
+def test_random_lq_ve_prices_match_the_exact_solver(seed):
+    # The exact LQ solver's multipliers (active set / Lemke) against the estimate from each
+    # player's stationarity alone, at the VE of a seeded strongly monotone game.
+    lq = random_lq_game(3, 2, rng=seed, shared_rows=2)
+    res = solve_lq(lq)
+    assert res.converged and np.any(res.shared_prices > 1e-6)
+    r = verify(lq.game(), res.z)
+    assert r.verdict == "equilibrium" and r.variational == "yes"
+    assert r.prices.equal == "yes"
+    for mine, exact in zip(r.prices.players, res.multipliers, strict=True):
+        assert mine.status == "estimated"
+        scale = max(1.0, float(np.max(np.abs(exact.shared))))
+        if mine.unique:
+            np.testing.assert_allclose(mine.prices[:2], exact.shared, atol=1e-7 * scale)
+        else:  # the exact multipliers are one choice among those that fit
+            assert np.all(mine.lower[:2] <= exact.shared + 1e-7 * scale)
+            assert np.all(exact.shared <= mine.upper[:2] + 1e-7 * scale)

@@ -407,3 +407,27 @@ def test_random_lq_ve_prices_match_the_exact_solver(seed):
         else:  # the exact multipliers are one choice among those that fit
             assert np.all(mine.lower[:2] <= exact.shared + 1e-7 * scale)
             assert np.all(exact.shared <= mine.upper[:2] + 1e-7 * scale)
+
+
+def _enumerated_points():
+    from gnep import enumerate_equilibria
+
+    harker = LQGame([[[2.0]], [[2.0]]], [[[8 / 3]], [[5 / 4]]], [[-34.0], [-24.25]], [0, 0],
+                    [10, 10], A_shared=[[1, 1]], b_shared=[15])
+    games = [("harker", harker)] + [(f"random-1x{s}", random_lq_game(2, 1, rng=s, shared_rows=1))
+                                    for s in range(4)]
+    games += [(f"random-2x{s}", random_lq_game(2, 2, rng=s, shared_rows=2)) for s in range(2)]
+    for name, g in games:
+        for k, p in enumerate(enumerate_equilibria(g)):
+            yield pytest.param(p, id=f"{name}-{k}")
+
+
+@pytest.mark.parametrize("point", list(_enumerated_points()))
+def test_equal_prices_agree_with_the_enumerations_own_lp(point):
+    # enumerate_equilibria decides "variational" by its own LP over the active set it found
+    # (common shared prices exist or not): ground truth independent of gnep.prices.
+    r = point.report
+    expect = "yes" if point.variational else "no"
+    assert r.verdict == "equilibrium"
+    assert r.prices.equal == expect, r.prices.equal_reason
+    assert r.variational == expect

@@ -227,16 +227,21 @@ def test_statuses_are_validated():
 
 
 @settings(max_examples=40, deadline=None)
-@given(a=st.floats(0.05, 0.95), c1=st.floats(1e-3, 1e3), c2=st.floats(1e-3, 1e3))
+@given(a=st.floats(0.05, 0.95), c1=st.floats(1e-6, 1e6), c2=st.floats(1e-6, 1e6))
 def test_budget_line_prices_by_hand_and_consistent_with_variational(a, c1, c2):
     r = verify(budget(c1=c1, c2=c2), [a, 1.0 - a])
     lam1, lam2 = 2.0 * c1 * (1.0 - a), 2.0 * c2 * a
     assert prices_of(r) == pytest.approx([lam1, lam2], rel=1e-9)
     assert r.verdict == "equilibrium"
     assert r.prices.equal == ("yes" if r.variational == "yes" else "no")
-    gap = abs(lam1 - lam2) / max(r.prices.scale[0], 1e-300)
-    if gap > 1e-4:  # clearly apart: neither notion may call it variational
+    # Player i tolerates a price change of tol times its price unit: clearly apart beyond.
+    units = [p.unit[0] for p in r.prices.players]
+    if abs(lam1 - lam2) > 10 * 1e-6 * sum(units):
         assert r.prices.equal == "no" and r.variational == "no"
+    # The VE of these costs: c1 (1 - a) = c2 a; on it both must say yes.
+    a_ve = c1 / (c1 + c2)
+    r = verify(budget(c1=c1, c2=c2), [a_ve, 1.0 - a_ve])
+    assert r.prices.equal == "yes" and r.variational == "yes"
 
 
 def _catalogue_points():
@@ -431,3 +436,12 @@ def test_equal_prices_agree_with_the_enumerations_own_lp(point):
     assert r.verdict == "equilibrium"
     assert r.prices.equal == expect, r.prices.equal_reason
     assert r.variational == expect
+
+
+def test_excluded_coordinates_are_not_priced():
+    # exclude=[1] holds player 2's variable fixed: its stationarity is not asked for.
+    r = verify(budget(), [0.3, 0.7], exclude=[1])
+    p1, p2 = r.prices.players
+    assert p1.status == "estimated" and p1.prices[0] == pytest.approx(1.4, abs=1e-12)
+    assert p2.status == "not estimated" and "excluded" in p2.reason
+    assert r.prices.equal == "inconclusive"

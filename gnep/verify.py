@@ -41,12 +41,23 @@ the verdict is "equilibrium" and ``z`` solves VI(F, X), tested by the
 fixed-point residual ``z = proj_{X,D}(z - D^{-1} F(z))`` in the metric
 ``D_k = Delta_i / w_k^2`` (every positive ``D`` has the same fixed points,
 and this one measures each block in its owner's scales), relative residual
-at most ``tol``; ``"no"`` when the residual exceeds it or the verdict is
-"not an equilibrium"; ``"inconclusive"`` when the residual is within
+at most ``tol`` -- or, for a polyhedral ``X`` whose bounds are the players'
+own, when that residual is larger but prices common to all players fit every
+player's stationarity within ``tol`` (the VI's KKT conditions, computed in
+each player's own scales by :mod:`gnep.prices`; with players' cost scales
+``1e8`` apart the projection's metric is too ill-conditioned to trust);
+``"no"`` when the residual exceeds ``tol`` (and no common prices fit) or the
+verdict is "not an equilibrium"; ``"inconclusive"`` when the residual is within
 tolerance but the verdict is "inconclusive". A variational equilibrium is
 the normalized equilibrium with equal weights, so this answer (not the
 verdict) depends on the players' cost scales relative to each other; it is
 unchanged under a common scaling, offsets and variable rescaling.
+
+``prices`` (a polyhedral shared constraint): each player's KKT multipliers of
+the shared rows at ``z``, estimated from its own stationarity, with ranges
+where they are not unique, and whether they can be chosen equal
+(:class:`gnep.prices.SharedPrices`; the theory page, "Prices of the shared
+constraint").
 """
 
 from __future__ import annotations

@@ -26,10 +26,38 @@ import numpy as np
 import scipy
 from _common import command_block, machine, write_section
 
-from gnep import examples, solve_lq, verify
+from gnep import Game, Player, Polyhedron, examples, solve_lq, verify
 from gnep.lq import random_lq_game
 
 SECTION = "## gnep.verify: shared-row prices"
+
+
+def capacity_game(stations: int = 10, per: int = 20, seed: int = 0) -> tuple[Game, np.ndarray]:
+    """Two operators with linear costs sharing station capacities (2 per station), at the GNE
+    where operator 0 took every charger: degenerate multipliers (rows and bounds active),
+    the case where the price ranges' LPs run."""
+    rng = np.random.default_rng(seed)
+    n = 2 * per
+    A = np.zeros((stations, n))
+    for k in range(2):
+        for j in range(per):
+            A[j % stations, k * per + j] = 1.0
+    cap = np.full(stations, 2.0)
+    players = []
+    for k in range(2):
+        sl = slice(k * per, (k + 1) * per)
+        c = rng.uniform(-2.0, -1.0, per)
+
+        def rhs(z: np.ndarray, sl: slice = sl) -> np.ndarray:
+            others = z.copy()
+            others[sl] = 0.0
+            return cap - A @ others
+
+        players.append(Player(f"op{k}", per, lambda z, sl=sl, c=c: float(c @ z[sl]),
+                              Polyhedron(A[:, sl], rhs, lower=0.0, upper=1.0, dim=per),
+                              grad=lambda z, c=c: c.copy(), convex=True))
+    game = Game(players, shared_constraint=Polyhedron(A, cap, lower=0.0, upper=1.0))
+    return game, np.concatenate([np.ones(per), np.zeros(per)])
 
 
 def cases() -> list[tuple[str, Any, np.ndarray]]:
@@ -40,6 +68,8 @@ def cases() -> list[tuple[str, Any, np.ndarray]]:
     out.append(("harker, GNE (10, 5)", harker.game, np.array([10.0, 5.0])))
     river = examples.river_basin()
     out.append(("river basin, VE", river.game, np.asarray(river.variational_equilibrium)))
+    game, z = capacity_game()
+    out.append(("2 operators x 20 assignments, 10 capacity rows, GNE (one took all)", game, z))
     for n_players, size, rows in ((4, 5, 3), (8, 10, 5), (20, 10, 10)):
         lq = random_lq_game(n_players, size, rng=1, shared_rows=rows)
         res = solve_lq(lq)
@@ -85,9 +115,10 @@ def render(rows: list[dict[str, Any]], repeats: int) -> str:
     lines += [
         "",
         "Reading: the estimate is one small NNLS (or BVLS) and one SVD per player; where the "
-        "multipliers are not unique (Harker's (10, 5): a row and a bound active together) two "
-        "HiGHS LPs per shared row give the price ranges, and one joint LP settles whether "
-        "common prices fit. `prices=False` skips all of it.",
+        "multipliers are not unique (Harker's (10, 5): a row and a bound active together; the "
+        "capacity game: every variable at a bound) two LPs per shared row give the price "
+        "ranges (one HiGHS model per player, re-solved from its basis), and one joint LP "
+        "settles whether common prices fit. `prices=False` skips all of it.",
         "",
     ]
     return "\n".join(lines)

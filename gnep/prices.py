@@ -40,7 +40,8 @@ equality prices free) gives the estimate and its residual
 * ``M_i`` of full column rank: the prices are unique. Otherwise (a row active
   together with a bound in the same direction, redundant rows) they are not:
   each shared price's range over all multipliers that fit as well is computed
-  by two linear programs (HiGHS), and reported as ``lower``/``upper``.
+  by two linear programs (one HiGHS model re-solved from its last basis for
+  each objective), and reported as ``lower``/``upper``.
 
 Summary: on each row that involves two players or more (a *coupled* row) the
 prices are compared in the players' own cost units, as the VE notion does.
@@ -65,6 +66,7 @@ from typing import Any
 
 import numpy as np
 import scipy.optimize
+import scipy.sparse
 
 from gnep.certify import PlayerScales, round_off
 from gnep.exceptions import InvalidInputError
@@ -335,24 +337,49 @@ def _player_bounds(game: Game, k: int, shared: Polyhedron) -> tuple[np.ndarray, 
 
 def _ranges(M: np.ndarray, rhs: np.ndarray, lb: np.ndarray, ub: np.ndarray, fit: float,
             cols: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Min and max of each ``x[cols]`` over ``{x : |M x - rhs| <= fit, lb <= x <= ub}`` (HiGHS)."""
-    A_ub = np.vstack([M, -M])
-    b_ub = np.concatenate([rhs + fit, fit - rhs])
-    bounds = [(float(a) if math.isfinite(a) else None, float(b) if math.isfinite(b) else None)
-              for a, b in zip(lb, ub, strict=True)]
+    """Min and max of each ``x[cols]`` over ``{x : |M x - rhs| <= fit, lb <= x <= ub}``.
+
+    One HiGHS model (ranged rows), re-solved from the previous basis for each of the
+    ``2 len(cols)`` objectives; None if HiGHS fails on any of them.
+    """
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    for name, value in _HIGHS.items():
+        h.setOptionValue(name, value)
+    inf = highspy.kHighsInf
+    n = M.shape[1]
+    A = scipy.sparse.csc_matrix(M)
+    lp = highspy.HighsLp()
+    lp.num_col_ = n
+    lp.num_row_ = M.shape[0]
+    lp.col_cost_ = np.zeros(n)
+    lp.col_lower_ = np.where(np.isfinite(lb), lb, -inf)
+    lp.col_upper_ = np.where(np.isfinite(ub), ub, inf)
+    lp.row_lower_ = rhs - fit
+    lp.row_upper_ = rhs + fit
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = A.indptr
+    lp.a_matrix_.index_ = A.indices
+    lp.a_matrix_.value_ = A.data
+    if h.passModel(lp) != highspy.HighsStatus.kOk:
+        return None
     lo, hi = np.empty(cols.size), np.empty(cols.size)
     for t, j in enumerate(cols):
         for sign, out in ((1.0, lo), (-1.0, hi)):
-            c = np.zeros(M.shape[1])
-            c[j] = sign
-            res = scipy.optimize.linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs",
-                                         options=_HIGHS)
-            if res.status == 3:  # unbounded in this direction
+            h.changeColCost(int(j), sign)
+            h.run()
+            status = h.getModelStatus()
+            if status == highspy.HighsModelStatus.kOptimal:
+                out[t] = float(h.getSolution().col_value[int(j)])
+            elif status in (highspy.HighsModelStatus.kUnbounded,
+                            highspy.HighsModelStatus.kUnboundedOrInfeasible):
+                # The least-squares estimate fits, so the program is feasible: unbounded.
                 out[t] = -sign * np.inf
-            elif res.status == 0:
-                out[t] = float(res.x[j])
             else:
                 return None
+        h.changeColCost(int(j), 0.0)
     return lo, hi
 
 

@@ -445,3 +445,33 @@ def test_excluded_coordinates_are_not_priced():
     assert p1.status == "estimated" and p1.prices[0] == pytest.approx(1.4, abs=1e-12)
     assert p2.status == "not estimated" and "excluded" in p2.reason
     assert r.prices.equal == "inconclusive"
+
+
+def test_capacity_taken_by_one_operator_prices_by_hand():
+    # Two operators, two stations of capacity 1, one assignment per operator and station,
+    # linear costs c0 = (-1.5, -1.2), c1 = (-1.8, -1.1) on [0, 1]. At z = (1, 1, 0, 0)
+    # operator 0 holds both chargers (a GNE: nobody can move). By hand: operator 0 at its
+    # upper bounds, c0_s + lam_s + mu_s = 0, so lam_s in [0, -c0_s] = [0, 1.5], [0, 1.2];
+    # operator 1 at its lower bounds, c1_s + lam_s - mu_s = 0, so lam_s >= -c1_s = 1.8, 1.1.
+    # Station 0's ranges are apart: no common price, not the VE.
+    A = np.array([[1.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 1.0]])
+    cs = [np.array([-1.5, -1.2]), np.array([-1.8, -1.1])]
+    players = []
+    for k in range(2):
+        sl = slice(2 * k, 2 * k + 2)
+        other = slice(2 - 2 * k, 4 - 2 * k)
+        players.append(Player(
+            f"op{k}", 2, lambda z, sl=sl, c=cs[k]: float(c @ z[sl]),
+            Polyhedron(np.eye(2), lambda z, other=other: 1.0 - z[other], lower=0, upper=1, dim=2),
+            grad=lambda z, c=cs[k]: c.copy(), convex=True))
+    g = Game(players, shared_constraint=Polyhedron(A, [1.0, 1.0], lower=0, upper=1, dim=4))
+    r = verify(g, [1.0, 1.0, 0.0, 0.0])
+    assert r.verdict == "equilibrium"
+    p0, p1 = r.prices.players
+    np.testing.assert_allclose(p0.lower, [0.0, 0.0], atol=1e-7)
+    np.testing.assert_allclose(p0.upper, [1.5, 1.2], rtol=1e-7)
+    np.testing.assert_allclose(p1.lower, [1.8, 1.1], rtol=1e-7)
+    assert np.all(p1.upper == np.inf)
+    assert r.prices.equal == "no" and "row 0" in r.prices.equal_reason
+    assert r.variational == "no"
+    assert r.prices.spread[0] == pytest.approx(0.3, abs=1e-6)

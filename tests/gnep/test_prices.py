@@ -475,3 +475,22 @@ def test_capacity_taken_by_one_operator_prices_by_hand():
     assert r.prices.equal == "no" and "row 0" in r.prices.equal_reason
     assert r.variational == "no"
     assert r.prices.spread[0] == pytest.approx(0.3, abs=1e-6)
+
+
+def test_a_pinned_coordinate_absorbs_any_price():
+    # Player 1's variable is pinned at 0.3 (lower = upper): its bound multiplier has either
+    # sign, so any price of the row fits it: lam1 in [0, inf). Player 2: lam2 = 2 * 0.3.
+    # Common price 0.6 fits both: a VE of the game where player 1 has no choice.
+    p1 = Player("p1", 1, lambda z: (z[0] - 1.0) ** 2,
+                Polyhedron([[1.0]], lambda z: [1.0 - z[1]], lower=0.3, upper=0.3, dim=1),
+                grad=lambda z: np.array([2.0 * (z[0] - 1.0)]), convex=True)
+    p2 = Player("p2", 1, lambda z: (z[1] - 1.0) ** 2,
+                Polyhedron([[1.0]], lambda z: [1.0 - z[0]], lower=0.0, upper=1.0, dim=1),
+                grad=lambda z: np.array([2.0 * (z[1] - 1.0)]), convex=True)
+    g = Game([p1, p2], shared_constraint=Polyhedron([[1.0, 1.0]], [1.0], lower=[0.3, 0.0],
+                                                     upper=[0.3, 1.0]))
+    r = verify(g, [0.3, 0.7])
+    q1, q2 = r.prices.players
+    assert not q1.unique and q1.lower[0] == pytest.approx(0.0, abs=1e-7) and q1.upper[0] == np.inf
+    assert q2.prices[0] == pytest.approx(0.6, abs=1e-12)
+    assert r.prices.equal == "yes" and r.variational == "yes"

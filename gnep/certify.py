@@ -9,7 +9,10 @@ Scales (:func:`player_scales`), all derived from the player's own data:
 * ``width_k`` of each own coordinate: ``upper_k - lower_k`` of its set when
   finite and positive, the bounds first tightened through a polyhedron's
   rows (:func:`implied_bounds`); otherwise the distance the best response
-  moves the coordinate, when it moves it; otherwise the largest of ``|z_k|``, ``|br_k|`` and the
+  moves the coordinate, when it moves it beyond round-off; otherwise, where
+  the cost still slopes into an unbounded direction, the Newton step
+  ``|g_k| / c_k`` (``c_k`` the curvature along the coordinate; see
+  ``_newton_widths``); otherwise the largest of ``|z_k|`` and the
   finite bounds, and ``1`` only when all of these are 0 (the one place an
   absolute number enters; it is reported as ``width``);
 * ``cost_range`` ``Delta_i``: the spread of the player's cost over points of
@@ -62,7 +65,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.optimize
 
-from gnep.exceptions import GNEPError
+from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.sets import Box, CvxpySet, Polyhedron
 
 if TYPE_CHECKING:
@@ -217,7 +220,10 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
         lo, up = np.where(ok, tighter_lo, lo), np.where(ok, tighter_up, up)
     # A coordinate pinned by the rows at z (a binding coupling row of a GNEP leaves the
     # player no choice there) has no size of its own: its declared bounds stand.
-    pinned = (up - lo) <= np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up)))
+    # Only a finite interval can be pinned (256 eps * inf read every half-line as pinned).
+    with np.errstate(invalid="ignore"):
+        pinned = np.isfinite(up - lo) & (
+            (up - lo) <= np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up))))
     return np.where(pinned, declared_lo, lo), np.where(pinned, declared_up, up)
 
 
@@ -268,10 +274,75 @@ def coordinate_widths(
     if br is not None and np.all(np.isfinite(br)):
         # Where the best response moves an unbounded coordinate, the move is the scale:
         # it follows the variable's units and not its origin (a timestamp, a shifted price).
-        move = np.abs(np.asarray(br, dtype=float) - zi)
-        fallback = np.where(move > 0.0, move, fallback)
+        # A move at the round-off level of the numbers is no scale (a best response
+        # returned as 0.75 - 3e-16 at z = 0.75 made a width of 3e-16, and every
+        # relative test of the player noise).
+        brv = np.asarray(br, dtype=float)
+        move = np.abs(brv - zi)
+        fallback = np.where(move > round_off(np.maximum(np.abs(zi), np.abs(brv))), move,
+                            fallback)
     good = np.isfinite(width) & (width > 0.0)
     return np.where(good, width, fallback)
+
+
+def _newton_widths(
+    game: Game, k: int, z: np.ndarray, g: np.ndarray, width: np.ndarray, lo: np.ndarray,
+    up: np.ndarray, br: np.ndarray, free: np.ndarray,
+) -> np.ndarray:
+    """Widths of unbounded coordinates the best response left where they were.
+
+    The fallback ``|z_k|`` (or 1) follows the variable's origin, not its units: at
+    ``z_k = 0`` a cost whose minimizer is ``1e-9`` away read as an equilibrium in one
+    unit and not in another (F5). Where the cost still slopes into an unbounded
+    direction, the Newton step ``|g_k| / c_k`` (``c_k`` the cost's curvature along the
+    coordinate, a secant of the gradient) is a scale that moves with the variable's
+    units and the cost's, and not with shifts. It is used only above the round-off of
+    ``z_k`` (a gradient of round-off size at a computed minimizer gives no scale) and,
+    for finite-difference gradients, when the decrease it predicts, ``g_k^2 / (2 c_k)``,
+    stands above the cost's floating-point resolution.
+    """
+    sl = game.slices[k]
+    zi = z[sl]
+    out = width.copy()
+    unmoved = np.abs(br - zi) <= round_off(np.maximum(np.abs(zi), np.abs(br)))
+    descent = -np.sign(g)
+    open_side = np.where(descent > 0, ~np.isfinite(up), ~np.isfinite(lo))
+    candidates = np.flatnonzero(free & unmoved & (g != 0.0) & open_side
+                                & ~(np.isfinite(lo) & np.isfinite(up)))
+    if candidates.size == 0:
+        return out
+    from gnep.game import FD_STEP  # gnep.game imports this module's users: import late
+
+    resolution = 16.0 * _EPS * abs(game.cost(k, z))
+    for j in candidates:
+        idx = sl.start + int(j)
+        step = float(width[j])
+        ok = False
+        for h_frac in (FD_STEP, 0.5):
+            h = h_frac * step
+            zp = z.copy()
+            zp[idx] += descent[j] * h
+            if zp[idx] == z[idx]:
+                break
+            try:
+                gp = game.gradient(k, zp)[j]
+            except GNEPError:
+                break
+            curvature = (gp - g[j]) / (zp[idx] - z[idx])
+            if not (np.isfinite(curvature) and curvature > 0.0):
+                break
+            step = abs(float(g[j])) / float(curvature)
+            ok = True
+        if not ok or not np.isfinite(step):
+            continue
+        gain = 0.5 * float(g[j]) ** 2 / float(curvature)
+        # A finite-difference gradient is noise below the cost's resolution; the user's
+        # gradient is not (checking it against the cost's resolution would tie the verdict
+        # to an additive constant of the cost).
+        exact = game.players[k].grad is not None
+        if step > round_off(abs(zi[j]) + step) and (exact or gain > resolution):
+            out[j] = step
+    return out
 
 
 def player_scales(
@@ -310,6 +381,9 @@ def player_scales(
     width = coordinate_widths(game, k, z, br, (lo, up))
     zi = z[sl]
     move = np.ones(p.size, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+    if br is not None and np.all(np.isfinite(br)):
+        width = _newton_widths(game, k, z, np.asarray(gradient, dtype=float), width, lo, up,
+                               np.asarray(br, dtype=float), move)
     low = np.where(move, np.where(np.isfinite(lo), lo, zi - width), zi)
     high = np.where(move, np.where(np.isfinite(up), up, zi + width), zi)
     points = [zi, low, high]
@@ -320,7 +394,18 @@ def player_scales(
                     v = zi.copy()
                     v[j] = bound
                     points.append(v)
-    values = np.array([game.cost(k, game.with_block(z, k, v)) for v in points])
+    values_list = []
+    for v in points:
+        try:
+            values_list.append(game.cost(k, game.with_block(z, k, v)))
+        except InvalidInputError:
+            # A sample point outside a row-defined set (a corner of the implied box) may
+            # lie where the cost is undefined; it has no say in the cost's range over the
+            # set. Inside the set a non-finite cost is the user's error.
+            if relative_violation(game, k, v, z, width) > 0.0:
+                continue
+            raise
+    values = np.array(values_list)
     first_order = float(np.sum(np.abs(gradient) * width))
     spread = float(np.max(values) - np.min(values))
     resolution = 16.0 * _EPS * float(np.max(np.abs(values)))

@@ -1,4 +1,4 @@
-"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R5).
+"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R6).
 
 Each finding is a test asserting the correct behaviour, marked strict ``xfail`` until it is
 fixed (``/work/helpers/redteam_findings.md`` has the reproducers and the suggested fixes).
@@ -168,6 +168,35 @@ def test_r5_nonsmooth_convex_minimizer_is_not_refuted():
     p = Player("a", 1, lambda z: max(2.0 * (z[0] - 0.3), -(z[0] - 0.3)), Box(0.0, 1.0),
                convex=True)
     assert _verify(Game([p]), [0.3]).verdict != "not an equilibrium"
+
+
+# R6 -------------------------------------------------------------------------------------
+def _narrow_budget():
+    """x0 + x1 <= 1, x0 in [0, 1e-3], x1 in [0, 1]; f0 = (x0 - 2)^2, f1 = (x1 - 2)^2."""
+    u0 = 1e-3
+    S0 = Polyhedron(A=[[1.0]], b=lambda z: [1.0 - z[1]], lower=0.0, upper=u0, dim=1)
+    S1 = Polyhedron(A=[[1.0]], b=lambda z: [1.0 - z[0]], lower=0.0, upper=1.0, dim=1)
+    X = Polyhedron(A=[[1.0, 1.0]], b=[1.0], lower=[0, 0], upper=[u0, 1.0])
+    return Game([_quad("p0", 0, 2.0, 1.0, S0), _quad("p1", 1, 2.0, 1.0, S1)],
+                shared_constraint=X), u0
+
+
+@pytest.mark.parametrize("d", [
+    0.0,
+    pytest.param(1e-8, marks=pytest.mark.xfail(
+        strict=True, reason="redteam R6: a row is 'active' per player (slack <= tol r_ij): "
+        "slack 1e-8 is active for p1 (r = 1) but not for p0 (r = 1e-3), p0's price is set to "
+        "0 and the prices are called unequal while variational says 'yes'")),
+])
+def test_r6_row_active_for_one_player_only_within_tolerance(d):
+    # By hand at (u0, 1 - u0): p0 at its upper bound with g0 = -4 needs lam + mu = 4, lam in
+    # [0, 4]; p1 needs lam = 2 (2 - x1) = 2.002: common price 2.002, an exact VE. At slack
+    # d = 1e-8 (1e-8 of p1's width) the point is within tol of it: the VI residual is 1e-8
+    # and variational says "yes"; the prices must not say the contrary.
+    g, u0 = _narrow_budget()
+    r = _verify(g, [u0, 1.0 - u0 - d])
+    assert r.verdict == "equilibrium" and r.variational == "yes"
+    assert r.prices.equal == "yes"
 
 
 # Attacks that held: prices against hand-derived KKT multipliers ---------------------------

@@ -1,4 +1,4 @@
-"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R6).
+"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R7).
 
 Each finding is a test asserting the correct behaviour, marked strict ``xfail`` until it is
 fixed (``/work/helpers/redteam_findings.md`` has the reproducers and the suggested fixes).
@@ -197,6 +197,32 @@ def test_r6_row_active_for_one_player_only_within_tolerance(d):
     r = _verify(g, [u0, 1.0 - u0 - d])
     assert r.verdict == "equilibrium" and r.variational == "yes"
     assert r.prices.equal == "yes"
+
+
+# R7 -------------------------------------------------------------------------------------
+def _strip_player(K=1e8, d=1e-5):
+    """f = K (x1 - x2)^2 + (x1 + x2 - 1)^2 on the strip |x1 - x2| <= d of [0, 1]^2."""
+    S = Polyhedron(A=[[1.0, -1.0], [-1.0, 1.0]], b=[d, d], lower=[0, 0], upper=[1, 1])
+    return Player("a", 2, lambda z: K * (z[0] - z[1]) ** 2 + (z[0] + z[1] - 1) ** 2, S,
+                  grad=lambda z: np.array([2 * K * (z[0] - z[1]) + 2 * (z[0] + z[1] - 1),
+                                           -2 * K * (z[0] - z[1]) + 2 * (z[0] + z[1] - 1)]),
+                  convex=True)
+
+
+@pytest.mark.xfail(strict=True, reason="redteam R7: the cost range is sampled at box corners "
+                   "outside the set's rows ((1, 0), (0, 1): cost 1e8), so eps = 100 while the "
+                   "cost varies by ~1 over the set: a 100 % gain is certified")
+def test_r7_cost_range_not_inflated_by_box_corners_outside_the_set():
+    # By hand: on the strip (x1 - x2)^2 <= d^2, so f <= 1 + K d^2 = 1.01 there, and f >= 0
+    # with f(1/2, 1/2) = 0. At (0, 0) f = 1: the player gains 1, 99 % of its cost's variation
+    # over its set. (The corners (1, 0), (0, 1), where f = 1e8, are not in the set.)
+    r = _verify(Game([_strip_player()]), [0.0, 0.0])
+    assert r.players[0].deviation_gain == pytest.approx(1.0, abs=1e-9)
+    assert r.verdict == "not an equilibrium"
+
+
+def test_strip_player_minimizer_is_certified():
+    assert _verify(Game([_strip_player()]), [0.5, 0.5]).verdict == "equilibrium"
 
 
 # Attacks that held: prices against hand-derived KKT multipliers ---------------------------

@@ -1,4 +1,4 @@
-"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R7).
+"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R8).
 
 Each finding is a test asserting the correct behaviour, marked strict ``xfail`` until it is
 fixed (``/work/helpers/redteam_findings.md`` has the reproducers and the suggested fixes).
@@ -66,9 +66,10 @@ def prices(r):
 
 # R1 -------------------------------------------------------------------------------------
 @pytest.mark.xfail(strict=True, reason="redteam R1: the common-price LP has raw prices as "
-                   "unknowns with coefficients 1/unit_ij; HiGHS drops matrix entries <= 1e-9, "
-                   "so with both players' costs x1e9 the LP is 'infeasible' at the VE")
-@pytest.mark.parametrize("s", [1e9, 1e12])
+                   "unknowns with coefficients 1/unit_ij; HiGHS drops matrix entries <= 1e-9 "
+                   "(and mishandles those >= 1e15), so with both players' costs x1e9 (or "
+                   "x1e-16) the LP is 'infeasible' at the VE")
+@pytest.mark.parametrize("s", [1e-300, 1e-20, 1e9, 1e12, 1e300])
 def test_r1_common_cost_scale_keeps_equal_prices_equal(s):
     # By hand: f_i = s (x_i - 1)^2, x1 + x2 <= 1. At (1/2, 1/2) both prices are
     # 2 s (1 - 1/2) = s: the VE. A common positive cost scale changes no equilibrium notion.
@@ -223,6 +224,35 @@ def test_r7_cost_range_not_inflated_by_box_corners_outside_the_set():
 
 def test_strip_player_minimizer_is_certified():
     assert _verify(Game([_strip_player()]), [0.5, 0.5]).verdict == "equilibrium"
+
+
+# R8 -------------------------------------------------------------------------------------
+def _offset_budget(c, w):
+    """x0 + x1 <= 2 c + w, x_i in [c, c + w], f_i = (x_i - c - w)^2: the budget moved by c."""
+    players = [Player(f"p{i}", 1, lambda z, i=i: (z[i] - c - w) ** 2,
+                      Polyhedron(A=[[1.0]], b=lambda z, i=i: [2 * c + w - z[1 - i]], lower=c,
+                                 upper=c + w, dim=1),
+                      grad=lambda z, i=i: np.array([2.0 * (z[i] - c - w)]), convex=True)
+               for i in range(2)]
+    X = Polyhedron(A=[[1.0, 1.0]], b=[2 * c + w], lower=[c, c], upper=[c + w, c + w])
+    return Game(players, shared_constraint=X)
+
+
+@pytest.mark.parametrize(("c", "w"), [
+    (0.0, 1.0), (0.0, 1e-2), (1e3, 1e-2), (1e6, 1.0),
+    pytest.param(1e6, 1e-2, marks=pytest.mark.xfail(strict=True, reason="redteam R8: a face "
+                 "point at the implied bound plus its 64-ulp slack (2.8e-8 outside the slice, "
+                 "2.8e-6 of its width) is taken as a feasible witness: false 'not'")),
+    pytest.param(1e8, 1.0, marks=pytest.mark.xfail(strict=True, reason="redteam R8: witness "
+                 "2.8e-6 outside the slice of width 0.5 accepted as feasible: false 'not'")),
+])
+def test_r8_offset_budget_ve_is_certified_whatever_the_origin(c, w):
+    # By hand: at (c + w/2, c + w/2) each slice is [c, c + w/2] and each target c + w lies
+    # beyond it, so each player is at its best response; both prices are 2 (w / 2) = w: the
+    # VE. Moving the origin of the variables by c changes nothing.
+    r = _verify(_offset_budget(c, w), [c + w / 2, c + w / 2])
+    assert r.verdict == "equilibrium"
+    assert r.variational == "yes"
 
 
 # Attacks that held: prices against hand-derived KKT multipliers ---------------------------

@@ -222,6 +222,23 @@ def test_r7_cost_range_not_inflated_by_box_corners_outside_the_set():
     assert r.verdict == "not an equilibrium"
 
 
+@pytest.mark.xfail(strict=True, reason="redteam R7: the first-order term sum |g_k| w_k of the "
+                   "cost range uses the box widths too: a linear cost K (x1 - x2) across a strip "
+                   "of width d = 1/K gives Delta = 2e8, eps = 200, and a gain of 2 is certified")
+def test_r7_first_order_cost_range_not_inflated_across_a_thin_set():
+    # f = K (x1 - x2) + (x1 + x2 - 1)^2 on |x1 - x2| <= d, K d = 1. By hand: over the set
+    # K (x1 - x2) is in [-1, 1] and the square in [0, 1], so f varies by at most 3; f(0, 0) = 1
+    # and f(1/2 - d/2, 1/2 + d/2) = -1: a gain of 2, two thirds of that variation.
+    K, d = 1e8, 1e-8
+    S = Polyhedron(A=[[1.0, -1.0], [-1.0, 1.0]], b=[d, d], lower=[0, 0], upper=[1, 1])
+    p = Player("a", 2, lambda z: K * (z[0] - z[1]) + (z[0] + z[1] - 1) ** 2, S,
+               grad=lambda z: np.array([K + 2 * (z[0] + z[1] - 1), -K + 2 * (z[0] + z[1] - 1)]),
+               convex=True)
+    r = _verify(Game([p]), [0.0, 0.0])
+    assert r.players[0].deviation_gain == pytest.approx(2.0, abs=1e-6)
+    assert r.verdict == "not an equilibrium"
+
+
 def test_strip_player_minimizer_is_certified():
     assert _verify(Game([_strip_player()]), [0.5, 0.5]).verdict == "equilibrium"
 

@@ -159,6 +159,21 @@ def test_r4_no_variational_yes_outside_the_shared_set():
     assert r.variational != "yes"
 
 
+@pytest.mark.xfail(strict=True, reason="redteam R4: with Box player sets that omit the shared "
+                   "row, z = (1, 1) violates X by 100 %; the violated row counts as 'active', "
+                   "prices 0 and 0 are 'equal', and the override says variational 'yes'")
+def test_r4_no_variational_yes_when_z_violates_a_shared_row():
+    # f_i = (x_i - 1)^2 on Box(0, 1) each (the budget is not in the players' sets: a game
+    # that does not follow the Game docstring, but Game accepts it). By hand (1, 1) is the
+    # Nash equilibrium of the boxes and violates x0 + x1 <= 1 by 1: not a solution of
+    # VI(F, X) (the VI residual 0.5 says so).
+    pl = [_quad(f"p{i}", i, 1.0, 1.0, Box(0.0, 1.0)) for i in range(2)]
+    X = Polyhedron(A=[[1.0, 1.0]], b=[1.0], lower=[0, 0], upper=[1, 1])
+    r = _verify(Game(pl, shared_constraint=X), [1.0, 1.0])
+    assert r.verdict == "equilibrium"
+    assert r.variational != "yes"
+
+
 # R5 -------------------------------------------------------------------------------------
 @pytest.mark.xfail(strict=True, reason="redteam R5: at the kink of a convex nonsmooth cost the "
                    "central difference is a non-zero 'gradient': a first-order residual 0.3 "

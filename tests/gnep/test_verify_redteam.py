@@ -446,6 +446,22 @@ def test_nonconvex_polynomial_player_on_a_parametric_interval():
     assert (r.verdict, r.variational, r.prices.equal) == ("equilibrium", "no", "no")
 
 
+@pytest.mark.parametrize("convex", [None, False])
+@pytest.mark.parametrize("z", [[0.5, 0.5], [0.3, 0.7]])
+def test_a_local_only_player_never_gets_variational_yes(convex, z):
+    # p0 without gradient or cvxpy cost and convexity not asserted: its best response is
+    # local only, so no point is certified and "variational" is at most "inconclusive" (by
+    # hand both points are GNEs of the budget and (1/2, 1/2) is the VE).
+    S = [Polyhedron(A=[[1.0]], b=lambda z, o=1 - i: [1.0 - z[o]], lower=0.0, upper=1.0, dim=1)
+         for i in range(2)]
+    pl = [Player("p0", 1, lambda z: (z[0] - 1) ** 2, S[0], convex=convex),
+          _quad("p1", 1, 1.0, 1.0, S[1])]
+    X = Polyhedron(A=[[1.0, 1.0]], b=[1.0], lower=[0, 0], upper=[1, 1])
+    r = _verify(Game(pl, shared_constraint=X), z)
+    assert r.verdict == "inconclusive"
+    assert r.variational == ("inconclusive" if z == [0.5, 0.5] else "no")
+
+
 # Invariance of the verdicts on random jointly convex games --------------------------------
 def _lq_game(seed, cs=None, offs=None, ss=None):
     rng = np.random.default_rng(seed)

@@ -1,4 +1,4 @@
-"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R8).
+"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R9).
 
 Each finding is a test asserting the correct behaviour, marked strict ``xfail`` until it is
 fixed (``/work/helpers/redteam_findings.md`` has the reproducers and the suggested fixes).
@@ -285,6 +285,42 @@ def test_r8_offset_budget_ve_is_certified_whatever_the_origin(c, w):
     r = _verify(_offset_budget(c, w), [c + w / 2, c + w / 2])
     assert r.verdict == "equilibrium"
     assert r.variational == "yes"
+
+
+# R9 -------------------------------------------------------------------------------------
+_R9 = pytest.mark.xfail(strict=True, reason="redteam R9: F4's fix (a seeded global search "
+                        "challenging finite-difference certificates) runs on Box sets only; the "
+                        "same interval as a Polyhedron is certified with a gain 2-200x eps")
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-8])
+@pytest.mark.parametrize("kind", ["smooth", "kink"])
+@pytest.mark.parametrize("form", ["box", pytest.param("polyhedron", marks=_R9),
+                                  pytest.param("polyhedron+row", marks=_R9)])
+def test_r9_fd_gradient_fooled_on_a_polyhedron_no_false_certificate(form, kind, tol):
+    from gnep.game import FD_STEP
+
+    # F4's costs, tuned to the difference step at 0 (h = FD_STEP * 2, the width of [-1, 1]).
+    h = FD_STEP * 2.0
+    if kind == "smooth":
+        c, d = 0.5, 1e-9
+        a = h * c
+
+        def f(z):
+            return float(np.sqrt((z[0] - a) ** 2 + d * d) + c * (z[0] - a))
+    else:
+        K, Kp = 1.0, np.sqrt(2) - 1
+        a = h * (K - Kp) / (K + Kp)  # f(h) == f(-h): the central difference at 0 is 0
+
+        def f(z):
+            return float(max(K * (z[0] - a), -Kp * (z[0] - a)))
+    S = {"box": Box(-1.0, 1.0), "polyhedron": Polyhedron(lower=[-1.0], upper=[1.0], dim=1),
+         "polyhedron+row": Polyhedron(A=[[1.0]], b=[5.0], lower=[-1.0], upper=[1.0], dim=1)}[form]
+    r = _verify(Game([Player("a", 1, f, S, convex=True)]), [0.0], tol=tol)
+    # By hand: the minimizer is a (in [-1, 1] for every form), so the gain at 0 is f(0) - f(a).
+    true_gain = f([0.0]) - f([a])
+    assert true_gain > r.players[0].tolerance
+    assert r.verdict != "equilibrium"
 
 
 # Attacks that held: prices against hand-derived KKT multipliers ---------------------------

@@ -1,4 +1,4 @@
-"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R9).
+"""Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R10).
 
 Each finding is a test asserting the correct behaviour, marked strict ``xfail`` until it is
 fixed (``/work/helpers/redteam_findings.md`` has the reproducers and the suggested fixes).
@@ -320,6 +320,30 @@ def test_r9_fd_gradient_fooled_on_a_polyhedron_no_false_certificate(form, kind, 
     # By hand: the minimizer is a (in [-1, 1] for every form), so the gain at 0 is f(0) - f(a).
     true_gain = f([0.0]) - f([a])
     assert true_gain > r.players[0].tolerance
+    assert r.verdict != "equilibrium"
+
+
+# R10 ------------------------------------------------------------------------------------
+_R10 = pytest.mark.xfail(strict=True, reason="redteam R10: F9's fix (a global search challenging "
+                         "a closed form of a cost not declared convex) runs on Box sets only: "
+                         "on a Polyhedron the wrong closed form is certified, gain 0.36")
+
+
+@pytest.mark.parametrize("convex", [False, None])
+@pytest.mark.parametrize("form", ["box", pytest.param("polyhedron", marks=_R10),
+                                  pytest.param("parametric", marks=_R10)])
+def test_r10_wrong_closed_form_on_a_polyhedron_not_certified(form, convex):
+    # F9's game. f1 = -(x1 - 0.2)^2 + x1 x2 is concave in x1; the "closed form" returns the
+    # current x1. By hand at (0.4, 0.4): f1'(0.4) = -0.4 + 0.4 = 0 (a stationary point, the
+    # maximum), f1 = 0.12 there and f1(1, 0.4) = -0.64 + 0.4 = -0.24: a gain of 0.36.
+    # p1's set is [0, 1] in every form (the parametric row x1 <= 2 - x2 is slack).
+    S = {"box": Box(0.0, 1.0), "polyhedron": Polyhedron(lower=[0.0], upper=[1.0], dim=1),
+         "parametric": Polyhedron(A=[[1.0]], b=lambda z: [2.0 - z[1]], lower=0.0, upper=1.0,
+                                  dim=1)}[form]
+    p1 = Player("p1", 1, lambda z: -(z[0] - 0.2) ** 2 + z[0] * z[1], S,
+                best_response=lambda z: np.array([z[0]]), convex=convex)
+    p2 = Player("p2", 1, lambda z: (z[1] - z[0]) ** 2, Box(0.0, 1.0), convex=True)
+    r = _verify(Game([p1, p2]), [0.4, 0.4])
     assert r.verdict != "equilibrium"
 
 

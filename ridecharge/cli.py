@@ -368,6 +368,17 @@ def _inputs(args: argparse.Namespace, base: Any) -> Any:
     changes: dict[str, Any] = {}
     if args.demand is not None:
         changes["demand"] = path_or_keyword(args.demand, ("builtin",))
+        if changes["demand"] != inputs.demand:
+            # another demand source: a scenario file's TLC sampling does not carry over
+            changes["sample_fraction"] = changes["sampling"] = None
+    fraction = getattr(args, "sample_fraction", None)
+    if fraction is not None:
+        if not (math.isfinite(fraction) and 0.0 < fraction <= 1.0):
+            raise CLIError("--sample-fraction", f"{fraction!r} is not a share in (0, 1]; the "
+                                                "paper keeps 0.125 (1/8)")
+        changes["sample_fraction"] = fraction
+    if getattr(args, "sampling", None) is not None:
+        changes["sampling"] = args.sampling
     if args.minute_origin is not None:
         changes["minute_origin"] = parse_clock(args.minute_origin, "--minute-origin")
     if args.date is not None:
@@ -451,8 +462,10 @@ def _load_demand(args: argparse.Namespace, scenario: Any) -> tuple[Any, dict[str
 
     source = scenario.inputs.demand
     date = scenario.inputs.date
-    fraction = getattr(args, "sample_fraction", None)
-    sampling = getattr(args, "sampling", None)
+    # the command line's sampling options, else the scenario file's (recorded so a rerun
+    # from scenario.toml draws the same day)
+    fraction = scenario.inputs.sample_fraction
+    sampling = scenario.inputs.sampling
     if source == "builtin":
         if fraction is not None or sampling is not None:
             option = "--sample-fraction" if fraction is not None else "--sampling"
@@ -471,9 +484,6 @@ def _load_demand(args: argparse.Namespace, scenario: Any) -> tuple[Any, dict[str
         option = "--sample-fraction" if fraction is not None else "--sampling"
         raise CLIError(option, f"applies to a TLC parquet --demand only; {source!r} is a "
                                "demand CSV (its rows are the requests)")
-    if fraction is not None and not (math.isfinite(fraction) and 0.0 < fraction <= 1.0):
-        raise CLIError("--sample-fraction", f"{fraction!r} is not a share in (0, 1]; the "
-                                            "paper keeps 0.125 (1/8)")
     seed = scenario.demand_seed if scenario.demand_seed is not None else scenario.seed
     start, end = scenario.demand_window
     try:

@@ -14,6 +14,7 @@ __all__ = [
     "INITIAL_SOC",
     "PUC_LOSSES",
     "RSP_VARIANTS",
+    "SAMPLING",
     "SHARING_RULES",
     "SLOT_METHODS",
     "SLOT_STARTS",
@@ -42,3 +43,6 @@ PUC_LOSSES: tuple[str, ...] = ("squared", "linear")
 SLOT_STARTS: tuple[str, ...] = ("best-response", "uniform")
 #: RSP assignment formulations (``rsp_variant``).
 RSP_VARIANTS: tuple[str, ...] = ("lexicographic", "padded-1e5")
+#: Sub-sampling rules of a TLC demand file (``inputs.sampling``; the same as
+#: :data:`ridecharge.demand.SAMPLING_METHODS`, kept in sync by a test).
+SAMPLING: tuple[str, ...] = ("bernoulli", "paper-rounding")

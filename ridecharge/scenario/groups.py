@@ -22,6 +22,7 @@ field of each group (and its TOML table) to its class.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +37,7 @@ from ridecharge.scenario._checks import (
     _as_int_tuple,
     _fail,
 )
-from ridecharge.scenario.choices import INITIAL_SOC
+from ridecharge.scenario.choices import INITIAL_SOC, SAMPLING
 
 __all__ = [
     "PARAMETER_GROUPS",
@@ -391,6 +392,12 @@ class InputParams:
         Column of the PV CSV.
     pv_normalize : bool
         Rescale the PV CSV column to peak 1.
+    sample_fraction : float or None
+        Share in (0, 1] of a TLC file's trips kept (``None``: the loader's
+        default, the paper's 1/8). Only for a TLC ``.parquet`` demand.
+    sampling : {"bernoulli", "paper-rounding"} or None
+        Sub-sampling rule of a TLC file (``None``: ``"bernoulli"``). Only for
+        a TLC ``.parquet`` demand.
     """
 
     demand: str = "builtin"
@@ -399,6 +406,8 @@ class InputParams:
     pv: str = "preset"
     pv_column: str = "pv"
     pv_normalize: bool = False
+    sample_fraction: float | None = None
+    sampling: str | None = None
 
     def __post_init__(self) -> None:
         o = "Scenario.inputs"
@@ -411,6 +420,14 @@ class InputParams:
         if self.minute_origin is not None:
             _as_int(self, "minute_origin", o)
         _as_bool(self, "pv_normalize", o)
+        if self.sample_fraction is not None:
+            fraction = _as_float(self, "sample_fraction", o)
+            if not (math.isfinite(fraction) and 0.0 < fraction <= 1.0):
+                _fail(f"{o}.sample_fraction", self.sample_fraction,
+                      "need a share in (0, 1] (the paper keeps 0.125), or omit it.")
+        if self.sampling is not None and self.sampling not in SAMPLING:
+            _fail(f"{o}.sampling", self.sampling,
+                  f"choose one of {', '.join(SAMPLING)}, or omit it.")
 
 
 #: The nested groups of a :class:`~ridecharge.scenario.Scenario`: field name -> class

@@ -277,6 +277,47 @@ def test_tlc_parquet_demand(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert summary["ride_requests"] == drops["kept"] == summary["demand"]["requests"]
 
 
+def test_rerun_from_scenario_file_draws_the_same_tlc_sample(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The sub-sampling options are recorded in scenario.toml: a rerun from the file keeps the
+    # same trips (before they were recorded, the rerun drew a Bernoulli 1/8 sample instead).
+    rng = np.random.default_rng(3)
+    n = 400
+    minutes = rng.integers(0, 30, n)
+    zones = np.array([12, 125, 45, 158, 79, 68, 107, 246, 164])
+    path = tmp_path / "trips.parquet"
+    pd.DataFrame({
+        "tpep_pickup_datetime": pd.Timestamp("2022-03-01 06:00") + pd.to_timedelta(minutes, "m"),
+        "PULocationID": zones[rng.integers(0, 9, n)],
+        "DOLocationID": zones[rng.integers(0, 9, n)],
+    }).to_parquet(path)
+    first = tmp_path / "first"
+    code, _, stderr = run(["run", "--quiet", "--no-plots", "--case", "bau", *SHORT, "--demand",
+                           str(path), "--date", "2022-03-01", "--sampling", "paper-rounding",
+                           "--sample-fraction", "0.5", "--out", str(first)], capsys)
+    assert code == 0, stderr
+    saved = Scenario.from_toml(first / "bau" / "scenario.toml")
+    assert (saved.inputs.sampling, saved.inputs.sample_fraction) == ("paper-rounding", 0.5)
+    again = tmp_path / "again"
+    code, _, stderr = run(["run", "--quiet", "--no-plots", "--scenario",
+                           str(first / "bau" / "scenario.toml"), "--out", str(again)], capsys)
+    assert code == 0, stderr
+    a = load_summary(first / "bau" / "summary.json")["demand"]
+    b = load_summary(again / "bau" / "summary.json")["demand"]
+    assert a["requests"] == b["requests"] == a["drops"]["kept"]
+    assert a["drops"]["kept"] > 150  # about half of the 400 trips, not 1/8 of them
+    pd.testing.assert_frame_equal(pd.read_csv(first / "bau" / "rides.csv"),
+                                  pd.read_csv(again / "bau" / "rides.csv"))
+    # a new --demand source drops the file's sampling options (they belong to the TLC file)
+    csv = tmp_path / "day.csv"
+    save_demand_csv(Demand(minute=np.array([361]), origin=np.array([0]),
+                           destination=np.array([1])), csv)
+    code, _, stderr = run(["run", "--quiet", "--no-plots", "--allow-empty", "--scenario",
+                           str(first / "bau" / "scenario.toml"), "--demand", str(csv),
+                           "--out", str(tmp_path / "csv")], capsys)
+    assert code == 0, stderr
+
+
 def test_pvlib_source(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "r"
     code, _, stderr = run(["run", "--quiet", "--no-plots", "--case", "case1", *SHORT,

@@ -235,7 +235,8 @@ NON_DEFAULT = {
                        charge_max=3.0, b_min_low=-5.0, b_min_high=-1.0, b_max_low=1.0,
                        b_max_high=5.0, day_start_minute=400, day_end_minute=1400),
     "inputs": dict(demand="/data/day.csv", date="2022-03-01", minute_origin=360,
-                   pv="/data/pv.csv", pv_column="Cloud am", pv_normalize=True),
+                   pv="/data/pv.csv", pv_column="Cloud am", pv_normalize=True,
+                   sample_fraction=0.25, sampling="paper-rounding"),
 }
 
 
@@ -320,3 +321,22 @@ def test_package_re_exports_every_submodule_name() -> None:
         for public in module.__all__:
             assert public in package.__all__, f"ridecharge.scenario.{name}.{public}"
             assert getattr(package, public) is getattr(module, public)
+
+
+def test_sampling_choices_are_the_demand_loaders():
+    from ridecharge.demand import SAMPLING_METHODS
+    from ridecharge.scenario import SAMPLING
+
+    assert SAMPLING == SAMPLING_METHODS
+
+
+@pytest.mark.parametrize("field, value", [("sample_fraction", 0.0), ("sample_fraction", 1.5),
+                                          ("sample_fraction", float("nan")),
+                                          ("sampling", "stratified")])
+def test_input_sampling_fields_are_checked(field, value):
+    from gnep.exceptions import InvalidInputError
+    from ridecharge.scenario import InputParams
+
+    with pytest.raises(InvalidInputError, match=f"Scenario.inputs.{field}"):
+        InputParams(**{field: value})
+    InputParams(sample_fraction=1.0, sampling="bernoulli")  # the edges of what is allowed

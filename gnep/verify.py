@@ -41,12 +41,23 @@ the verdict is "equilibrium" and ``z`` solves VI(F, X), tested by the
 fixed-point residual ``z = proj_{X,D}(z - D^{-1} F(z))`` in the metric
 ``D_k = Delta_i / w_k^2`` (every positive ``D`` has the same fixed points,
 and this one measures each block in its owner's scales), relative residual
-at most ``tol``; ``"no"`` when the residual exceeds it or the verdict is
-"not an equilibrium"; ``"inconclusive"`` when the residual is within
+at most ``tol`` -- or, for a polyhedral ``X`` whose bounds are the players'
+own, when that residual is larger but prices common to all players fit every
+player's stationarity within ``tol`` (the VI's KKT conditions, computed in
+each player's own scales by :mod:`gnep.prices`; with players' cost scales
+``1e8`` apart the projection's metric is too ill-conditioned to trust);
+``"no"`` when the residual exceeds ``tol`` (and no common prices fit) or the
+verdict is "not an equilibrium"; ``"inconclusive"`` when the residual is within
 tolerance but the verdict is "inconclusive". A variational equilibrium is
 the normalized equilibrium with equal weights, so this answer (not the
 verdict) depends on the players' cost scales relative to each other; it is
 unchanged under a common scaling, offsets and variable rescaling.
+
+``prices`` (a polyhedral shared constraint): each player's KKT multipliers of
+the shared rows at ``z``, estimated from its own stationarity, with ranges
+where they are not unique, and whether they can be chosen equal
+(:class:`gnep.prices.SharedPrices`; the theory page, "Prices of the shared
+constraint").
 """
 
 from __future__ import annotations
@@ -66,16 +77,15 @@ from gnep.certify import (
     certificate_kind,
     convex_gain_bound,
     global_search,
-    interval,
-    parametric_magnitude,
     player_scales,
     relative_violation,
     round_off,
 )
-from gnep.exceptions import GNEPError, InfeasibleError, InvalidInputError
+from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
-from gnep.sets import Box, Polyhedron
+from gnep.prices import SharedPrices, estimate_prices
+from gnep.verify_vi import _block_residuals, _metric, _unit_project, _variational
 from gnep.vi import free_mask
 
 __all__ = [
@@ -247,6 +257,12 @@ class VerificationReport:
         Name of the game.
     merit_status : str or None
         Status of the merit projection (:data:`gnep.merit.MERIT_STATUSES`).
+    prices : SharedPrices or None
+        For a game with a ``shared_constraint``: each player's prices
+        (multipliers) of the shared rows at ``z``, estimated from its own
+        stationarity, and whether they are equal (:mod:`gnep.prices`); None
+        without a shared constraint (or with ``prices=False``). Equal prices
+        are the KKT side of ``variational``.
     """
 
     concept: str
@@ -264,6 +280,7 @@ class VerificationReport:
     z: np.ndarray
     game: str = ""
     merit_status: str | None = None
+    prices: SharedPrices | None = None
 
     def __post_init__(self) -> None:
         if self.concept not in CONCEPTS:
@@ -303,6 +320,7 @@ class VerificationReport:
             "tolerances": self.tolerances,
             "z": self.z,
             "players": [p.to_dict() for p in self.players],
+            "prices": None if self.prices is None else self.prices.to_dict(),
         }
         return _jsonable(out)
 
@@ -337,6 +355,8 @@ class VerificationReport:
             + (f" (VI residual {num(self.variational_residual)})"
                if self.variational_residual is not None else ""),
         ]
+        if self.prices is not None:
+            lines += self.prices.lines()
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
@@ -360,7 +380,8 @@ class VerificationReport:
             f"<b>{html.escape(self.verdict)}</b> — {html.escape(self.reason)}</p>"
             "<table><thead><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr></thead>"
             f"<tbody>{rows}</tbody></table>"
-            f"<p>variational: {html.escape(self.variational)}</p></div>"
+            f"<p>variational: {html.escape(self.variational)}</p>"
+            + ("" if self.prices is None else self.prices.html()) + "</div>"
         )
 
 
@@ -394,6 +415,7 @@ def verify(
     merit: bool = True,
     exclude: Any | None = None,
     seed: int = 0,
+    prices: bool = True,
 ) -> VerificationReport:
     """Check numerically whether ``z`` is a (generalized) Nash equilibrium of ``game``.
 
@@ -419,6 +441,12 @@ def verify(
         to :func:`gnep.merit.regularized_gap`).
     seed : int, optional
         Seed of the global search for better responses of local-only players.
+    prices : bool, optional
+        Estimate each player's prices of the shared rows (games with a
+        ``shared_constraint``; :mod:`gnep.prices`). A few small least-squares
+        solves, and linear programs where the multipliers are not unique;
+        False skips them (``VerificationReport.prices`` is None, and
+        ``variational`` rests on the projection alone).
 
     Returns
     -------
@@ -500,7 +528,10 @@ def verify(
             residual = max(line.residual for line in lines)
 
     verdict, reason = _decide(game, lines, violations, rel, feasible, merit, problems)
-    variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines)
+    shared_prices = (estimate_prices(game, zz, F, [line.scales for line in lines], rel, free,
+                                     feasible) if prices else None)
+    variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines,
+                                                       shared_prices)
     players = tuple(_player_report(game, k, line, ni, float(costs[k]), violations[k], rel)
                     for k, line in enumerate(lines))
     gains = [line.gain for line in lines]
@@ -527,6 +558,7 @@ def verify(
         z=zz,
         game=game.name,
         merit_status=merit_status,
+        prices=shared_prices,
     )
 
 
@@ -628,87 +660,6 @@ def _convexity_broken(
     return None
 
 
-def _metric(game: Game, lines: list[_Line]) -> np.ndarray:
-    """Diagonal metric ``D_k = Delta_i / w_k^2`` (each block in its owner's scales)."""
-    out = np.empty(game.n)
-    for sl, line in zip(game.slices, lines, strict=True):
-        delta = line.scales.cost_range
-        # Delta = 0 means a zero gradient and a flat cost: any positive weight has the
-        # same fixed points; 1 / w^2 keeps the step in the block's units.
-        out[sl] = (delta if delta > 0.0 else 1.0) / line.scales.width ** 2
-    return out
-
-
-def _block_residuals(
-    game: Game, z: np.ndarray, F: np.ndarray, h: np.ndarray, free: np.ndarray,
-    weights: np.ndarray, lines: list[_Line],
-) -> None:
-    for k, (sl, line) in enumerate(zip(game.slices, lines, strict=True)):
-        f = free[sl]
-        d = (z - h)[sl][f]
-        w = line.scales.width[f]
-        # A step below the round-off of the numbers that define it is no evidence: the
-        # projection is computed from z_k and h_k and, for a parametric set, from the
-        # others' variables (x2 <= 1 - x1 at x1 = 1 reads x2 <= 0 against x2 = 3e-16).
-        ref = np.maximum(np.maximum(np.abs(z[sl][f]), np.abs(h[sl][f])),
-                         parametric_magnitude(game.players[k].feasible_set, z))
-        resolved = np.maximum(np.abs(d) - round_off(ref), 0.0)
-        line.residual = float(np.max(resolved / w, initial=0.0))
-        u = float(F[sl][f] @ d) - 0.5 * float(d @ (weights[sl][f] * d))
-        delta = line.scales.cost_range
-        line.merit = u / delta if delta > 0.0 else 0.0
-
-
-def _unit_project(
-    fset: Any, z_at: np.ndarray | None, target: np.ndarray, metric: np.ndarray,
-    width: np.ndarray, free: np.ndarray, current: np.ndarray, cache: dict[Any, Any],
-) -> np.ndarray:
-    """``proj_{S, diag(metric)}(target)`` computed in units of the widths.
-
-    Coordinates not in ``free`` stay at ``current``. A projection does not
-    change when its metric is multiplied by a constant, so the metric is
-    normalized to at most 1; in width units a polyhedron's QP is well conditioned
-    however the variables and costs are scaled (Clarabel's tolerances are absolute).
-    """
-    out = current.copy()
-    if not free.any():
-        return out
-    if isinstance(fset, Box):
-        out[free] = np.clip(target[free], fset.lower[free], fset.upper[free])
-        return out
-    if not isinstance(fset, Polyhedron):
-        sub = np.where(free, target, current)
-        h = fset.project(sub, z_at, np.where(free, metric / np.max(metric[free]), 1.0))
-        out[free] = h[free]
-        return out
-    if fset.dim == 1:
-        iv = interval(fset, z_at)
-        if iv is None:
-            raise InfeasibleError(f"the one-dimensional set {fset!r} is empty at z")
-        out[0] = min(max(target[0], iv[0]), iv[1])
-        return out
-    f = free
-    wf = width[f]
-    key = (id(fset), wf.tobytes(), f.tobytes())
-    unit = None if fset.parametric else cache.get(key)
-    if unit is None:
-        d = fset.data(z_at)
-        parts: dict[str, Any] = {}
-        for mat, rhs in (("A", "b"), ("A_eq", "b_eq")):
-            m = d[mat]
-            if m.shape[0]:
-                parts[mat] = m[:, f] * wf
-                parts[rhs] = d[rhs] - m[:, ~f] @ current[~f]
-        unit = Polyhedron(**parts, lower=fset.lower[f] / wf, upper=fset.upper[f] / wf,
-                          dim=int(f.sum()))
-        if not fset.parametric and f.all() and np.all(np.isfinite(fset.lower)) and np.all(
-                np.isfinite(fset.upper)):
-            cache[key] = unit  # keeps its own cached QP; constant data, same widths
-    mu = metric[f] * wf ** 2
-    out[f] = unit.project(target[f] / wf, None, mu / np.max(mu)) * wf
-    return out
-
-
 def _decide(
     game: Game, lines: list[_Line], violations: np.ndarray, rel: float, feasible: bool,
     merit: bool, problems: list[str],
@@ -806,54 +757,4 @@ def _player_report(
         witness=line.witness if line.witness is not None else np.full(game.players[k].size,
                                                                        np.nan),
         certified=_player_certified(line),
-    )
-
-
-def _variational(
-    game: Game, z: np.ndarray, F: np.ndarray, verdict: str, rel: float, weights: np.ndarray,
-    lines: list[_Line],
-) -> tuple[str, float | None, str]:
-    shared = game.shared_constraint
-    if shared is None:
-        if game.is_generalized:
-            why = (
-                "the game has no jointly convex shared constraint (its coupling is in the "
-                "players' own parametric sets), so the variational-equilibrium notion does not apply"
-            )
-        else:
-            why = "a Nash game (no coupling): every NE solves the VI; the notion concerns GNEPs"
-        return "not applicable", None, why
-    width = np.concatenate([line.scales.width for line in lines])
-    try:
-        target = z - F / weights
-        if isinstance(shared, Polyhedron):
-            # Coordinates in no row of X (an unrelated player) project by a clip, so a
-            # player with huge scales cannot degrade the QP of the others.
-            d = shared.data()
-            coupled = np.zeros(game.n, dtype=bool)
-            for mat in (d["A"], d["A_eq"]):
-                if mat.shape[0]:
-                    coupled |= np.any(mat != 0.0, axis=0)
-            h = np.clip(target, shared.lower, shared.upper)
-            if coupled.any():
-                h = _unit_project(shared, None, target, weights, width, coupled, h,
-                                  game._verify_cache)
-        else:
-            h = _unit_project(shared, None, target, weights, width,
-                              np.ones(game.n, dtype=bool), z, game._verify_cache)
-    except GNEPError as exc:
-        return "not applicable", None, f"projection onto the shared set failed: {exc}"
-    vi_residual = float(np.max(np.abs(z - h) / width))
-    if verdict == "not an equilibrium":
-        return "no", vi_residual, "z is not an equilibrium"
-    if vi_residual > rel:
-        why = f"VI residual over the shared set {vi_residual:.3g} > {rel:g}"
-        if verdict == "equilibrium":
-            why += ": a GNE but not a variational one"
-        return "no", vi_residual, why
-    if verdict == "equilibrium":
-        return "yes", vi_residual, "z solves VI(F, X) over the shared set X"
-    return (
-        "inconclusive", vi_residual,
-        "z satisfies the VI's fixed-point equation over X, but the equilibrium is not certified",
     )

@@ -107,15 +107,26 @@ def test_f4_nonsmooth_convex_fd_gradient_no_false_certificate(tol):
 
 
 # F5 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="known limitation: an unbounded coordinate at z = 0 whose best response does not move it keeps the absolute width 1: the verdict (never 'equilibrium' here) varies between 'not' and 'inconclusive' with the units")
 def test_f5_unbounded_coordinate_verdict_invariant_under_rescaling():
+    # An unbounded coordinate at z = 0 that the best response does not move used to keep
+    # the absolute width 1; the Newton step |g| / c (here the distance a s to the
+    # minimizer) is its scale now, whatever the units: "not an equilibrium" in all three.
     a = 1e-9
     verdicts = []
     for s in (1e-6, 1.0, 1e6):  # y = s * x: the same game in other units
         p = Player("a", 1, lambda z, s=s: (z[0] / s - a) ** 2, Box(-np.inf, np.inf),
                    grad=lambda z, s=s: np.array([2 * (z[0] / s - a) / s]), convex=True)
         verdicts.append(_quiet_verify(Game([p]), [0.0]).verdict)
-    assert len(set(verdicts)) == 1, verdicts
+    assert verdicts == ["not an equilibrium"] * 3, verdicts
+
+
+@pytest.mark.parametrize("s", [1e-6, 1.0, 1e6])
+def test_f5_unbounded_minimizer_in_any_units_is_equilibrium(s):
+    # The Newton-step width must not turn a gradient of round-off size into a scale: the
+    # exact minimizer 0.75 s of (x / s - 0.75)^2 over R stays an equilibrium.
+    p = Player("a", 1, lambda z: (z[0] / s - 0.75) ** 2, Box(-np.inf, np.inf),
+               grad=lambda z: np.array([2 * (z[0] / s - 0.75) / s]), convex=True)
+    assert _quiet_verify(Game([p]), [0.75 * s]).verdict == "equilibrium"
 
 
 def test_f5_full_gain_on_unbounded_set_not_certified():
@@ -138,8 +149,9 @@ def _harker_scaled(s1):
     return Game([P1, P2], shared_constraint=X)
 
 
-@pytest.mark.parametrize("s1", [1e7, pytest.param(1e8, marks=pytest.mark.xfail(
-    strict=True, reason="known limitation: the VI projection loses accuracy at a 1e8 ratio of the players' cost scales (false 'no', not a false certificate)"))])
+# The VI projection loses accuracy at a 1e8 ratio of the players' cost scales; the KKT side
+# (gnep.prices: common prices fit in each player's own scales) settles it.
+@pytest.mark.parametrize("s1", [1e7, 1e8, 1e10])
 def test_f6_harker_player1_scaled_10_5_is_variational(s1):
     # By hand (KKT of VI(F, X) at (10, 5)): F = (-2/3 s1, -1.75); -F = mu (1,1) + lam (1,0)
     # with mu = 1.75 >= 0, lam = 2/3 s1 - 1.75 >= 0 for s1 >= 2.625.
@@ -204,7 +216,6 @@ def test_f9_wrong_closed_form_of_declared_nonconvex_player_not_certified():
 
 
 # F10 ------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="known limitation: central differences evaluate the cost just outside an active bound; a cost undefined there raises")
 def test_f10_boundary_equilibrium_with_fd_gradient_does_not_crash():
     p = Player("a", 1, lambda z: z[0] ** 1.5 + z[0], Box(0.0, 1.0), convex=True)
     # By hand: derivative 1.5 sqrt(x) + 1 > 0 on [0, 1]: the minimizer is 0. A verifier that
@@ -212,12 +223,21 @@ def test_f10_boundary_equilibrium_with_fd_gradient_does_not_crash():
     assert _quiet_verify(Game([p]), [0.0]).verdict in ("equilibrium", "inconclusive")
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: the cost-range sample points may lie outside a row-defined set; a cost undefined there raises")
 def test_f10_row_defined_domain_cost_does_not_crash():
     q = Player("a", 1, lambda z: -np.log(z[0]) + z[0], Polyhedron(A=[[-1.0]], b=[-1.0], dim=1),
                grad=lambda z: np.array([-1 / z[0] + 1]), convex=True)
     # By hand: derivative -1/x + 1 = 0 at x = 1, convex: the minimizer over x >= 1 is 1.
+    # (The half-line x >= 1 was read as a pinned coordinate: 256 eps * inf >= its width.)
     assert _quiet_verify(Game([q]), [1.0]).verdict == "equilibrium"
+
+
+def test_f10_cost_undefined_at_sample_corners_outside_a_row():
+    # x1 + x2 >= 1 as a row over [0, 2]^2: the box corner (0, 0) is outside, and the cost
+    # -log(x1 + x2) is not finite there. By hand, every point with x1 + x2 = 1 minimizes
+    # -log(s) + s (convex): (0.5, 0.5) is an equilibrium, finite-difference gradient and all.
+    q = Player("a", 2, lambda z: -np.log(z[0] + z[1]) + z[0] + z[1],
+               Polyhedron(A=[[-1.0, -1.0]], b=[-1.0], lower=[0, 0], upper=[2, 2]), convex=True)
+    assert _quiet_verify(Game([q]), [0.5, 0.5]).verdict == "equilibrium"
 
 
 # F11 ------------------------------------------------------------------------------------
@@ -306,12 +326,11 @@ def test_f11_shared_budget_game_in_small_units_zero_not_certified(s):
 
 
 # F14 ------------------------------------------------------------------------------------
-_F14 = pytest.mark.xfail(strict=True, reason="known limitation: CvxpySet projections are not "
-                         "rescaled to the set's size (false 'not', not a false certificate)")
-
-
-@pytest.mark.parametrize("r0", [1.0, pytest.param(1e-3, marks=_F14),
-                                pytest.param(1e-6, marks=_F14)])
+# The merit's projection and, when the plain one fails, the cvxpy best response are solved in
+# the set's widths and the cost's range (both gave false "not"/"inconclusive" at 1e-3, 1e-6).
+@pytest.mark.parametrize("r0", [1.0, 1e-3, 1e-6, pytest.param(1e-9, marks=pytest.mark.xfail(
+    strict=True, reason="known limitation: at radius 1e-9 the disc's extent programs and the "
+    "best response lose accuracy: 'inconclusive', not a false certificate"))])
 def test_f14_small_cvxpy_disc_minimizer_is_equilibrium(r0):
     import cvxpy as cp
 
@@ -383,7 +402,6 @@ def _f6b_ve(J, c, lo, up, a, b):
     return sols
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: the VI projection loses accuracy at large ratios of the players' cost scales (false 'no')")
 def test_f6b_random_gnep_scaled_players_ve_is_variational():
     sizes, J, c, lo, up, a, b, sc = _f6b_data()
     D = np.repeat(sc, sizes)
@@ -484,3 +502,42 @@ def test_a_convex_player_on_an_unbounded_set_is_certified_at_its_minimizer():
     v = np.array([8 / 3, -10 / 3])
     assert _quiet_verify(Game([p]), v).verdict == "equilibrium"
     assert _quiet_verify(Game([p]), v + np.array([0.1, 0.0])).verdict == "not an equilibrium"
+
+
+@pytest.mark.parametrize("C", [0.0, 1.0, 1e6])
+def test_f5_unbounded_coordinate_verdict_invariant_under_cost_offset(C):
+    # (x - 1e-9)^2 + C over R at 0, exact gradient: the minimizer is 1e-9 away, the only
+    # scale there is; an offset of the cost must not change "not an equilibrium".
+    p = Player("a", 1, lambda z: (z[0] - 1e-9) ** 2 + C, Box(-np.inf, np.inf),
+               grad=lambda z: np.array([2 * (z[0] - 1e-9)]), convex=True)
+    assert _quiet_verify(Game([p]), [0.0]).verdict == "not an equilibrium"
+
+
+@pytest.mark.parametrize(("z0", "m"), [(0.75, 0.75), (0.1 + 0.2, 0.3)])
+def test_f5_unbounded_minimizer_with_fd_or_round_off_gradient_is_equilibrium(z0, m):
+    # (x - m)^2 + 3 over R at its minimizer (0.1 + 0.2 differs from 0.3 by round-off), with
+    # and without a gradient: no scale may come from a gradient of noise size.
+    for grad in (None, lambda z: np.array([2 * (z[0] - m)])):
+        p = Player("a", 1, lambda z: (z[0] - m) ** 2 + 3.0, Box(-np.inf, np.inf),
+                   grad=grad, convex=True)
+        assert _quiet_verify(Game([p]), [z0]).verdict == "equilibrium", grad
+
+
+@pytest.mark.parametrize("r0", [1.0, 1e-6])
+def test_f14_small_cvxpy_disc_non_minimizer_is_not_an_equilibrium(r0):
+    import cvxpy as cp
+
+    from gnep import CvxpySet
+
+    t = np.array([2 * r0, 0.0])
+    S = CvxpySet(lambda v, z: [cp.norm(v, 2) <= r0], 2, bounded=True)
+    p = Player("a", 2, lambda z: float((z[0] - t[0]) ** 2 + z[1] ** 2), S,
+               grad=lambda z: 2 * (np.asarray(z[:2]) - t),
+               cvxpy_cost=lambda v, z: cp.sum_squares(v - t), convex=True)
+    # By hand: at (0, r0) the cost is 5 r0^2, at the minimizer (r0, 0) it is r0^2.
+    r = _quiet_verify(Game([p]), [0.0, r0])
+    assert r.verdict == "not an equilibrium"
+    # The gain found is achieved by a feasible witness: above eps, at most the true 4 r0^2
+    # (the plain best response, in the player's units, may stop short of the minimizer).
+    gain = r.players[0].deviation_gain
+    assert r.players[0].tolerance < gain <= 4 * r0 ** 2 * (1 + 1e-6)

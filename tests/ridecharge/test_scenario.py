@@ -235,12 +235,14 @@ NON_DEFAULT = {
                        charge_max=3.0, b_min_low=-5.0, b_min_high=-1.0, b_max_low=1.0,
                        b_max_high=5.0, day_start_minute=400, day_end_minute=1400),
     "inputs": dict(demand="/data/day.csv", date="2022-03-01", minute_origin=360,
-                   pv="/data/pv.csv", pv_column="Cloud am", pv_normalize=True),
+                   pv="/data/pv.csv", pv_column="Cloud am", pv_normalize=True,
+                   sample_fraction=0.25, sampling="paper-rounding"),
 }
 
 
 def test_toml_round_trips_every_field(tmp_path):
-    from ridecharge.scenario import _GROUPS, Scenario
+    from ridecharge.scenario import PARAMETER_GROUPS as _GROUPS
+    from ridecharge.scenario import Scenario
 
     top = {f.name for f in dataclasses.fields(Scenario)}
     assert set(NON_DEFAULT) == top
@@ -297,3 +299,44 @@ def test_authors_code_switches_are_named_and_off_in_the_paper_preset():
         assert getattr(paper, key) != value
     # the fixed 5 minutes on charge trips are the default of every preset, not a switch
     assert paper.fleet.charge_trip_fixed_minutes == authors.fleet.charge_trip_fixed_minutes == 5
+
+
+def test_package_re_exports_every_submodule_name() -> None:
+    """``ridecharge.scenario`` is a package: each module's names are importable from it."""
+    import importlib
+    import pkgutil
+
+    import ridecharge.scenario as package
+
+    # The public names of ridecharge/scenario.py before it became a package (issue 14).
+    before = {"AUTHORS_CODE", "CASES", "CERTIFICATES", "INITIAL_SOC", "PUC_LOSSES",
+              "RSP_VARIANTS", "SHARING_RULES", "SLOT_METHODS", "SLOT_STARTS", "TIE_BREAKS",
+              "WEATHERS", "ChargingParams", "FleetParams", "IncentiveSchedule", "InputParams",
+              "Scenario", "StationParams", "authors_code_scenario", "paper_scenario"}
+    assert before <= set(package.__all__)
+    modules = [m.name for m in pkgutil.iter_modules(package.__path__) if not m.name.startswith("_")]
+    assert {"core", "groups", "choices", "presets", "serialize"} <= set(modules)
+    for name in modules:
+        module = importlib.import_module(f"ridecharge.scenario.{name}")
+        for public in module.__all__:
+            assert public in package.__all__, f"ridecharge.scenario.{name}.{public}"
+            assert getattr(package, public) is getattr(module, public)
+
+
+def test_sampling_choices_are_the_demand_loaders():
+    from ridecharge.demand import SAMPLING_METHODS
+    from ridecharge.scenario import SAMPLING
+
+    assert SAMPLING == SAMPLING_METHODS
+
+
+@pytest.mark.parametrize("field, value", [("sample_fraction", 0.0), ("sample_fraction", 1.5),
+                                          ("sample_fraction", float("nan")),
+                                          ("sampling", "stratified")])
+def test_input_sampling_fields_are_checked(field, value):
+    from gnep.exceptions import InvalidInputError
+    from ridecharge.scenario import InputParams
+
+    with pytest.raises(InvalidInputError, match=f"Scenario.inputs.{field}"):
+        InputParams(**{field: value})
+    InputParams(sample_fraction=1.0, sampling="bernoulli")  # the edges of what is allowed

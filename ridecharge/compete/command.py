@@ -91,6 +91,9 @@ def add_compete_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--certificate", choices=("verify", "fast"), default="verify",
                         help="per-slot certificate: gnep.verify on both games (default) or the "
                              "exact best-response gains only")
+    parser.add_argument("--shared-prices", action="store_true",
+                        help="also let gnep.verify estimate each operator's price ranges of the "
+                             "shared rows and whether common prices fit (slower)")
     parser.add_argument("--chargers", choices=("stations", "unlimited"), default="stations",
                         help="chargers per station for the default configurations (default: "
                              "the paper's station counts 12, 19, 6, 2)")
@@ -167,7 +170,7 @@ def compete_command(args: argparse.Namespace) -> int:
                 label = f"{name} {method} seed {seed}"
                 t0 = time.perf_counter()
                 day = _run_day(cs, method, args.certificate, label, args.quiet,
-                               _order(cs, args.order))
+                               _order(cs, args.order), args.shared_prices)
                 elapsed = time.perf_counter() - t0
                 folder = tmp / name / method / f"seed{seed}"
                 folder.mkdir(parents=True, exist_ok=True)
@@ -206,14 +209,16 @@ def _order(cs: CompeteScenario, names: list[str] | None) -> list[int] | None:
 
 
 def _run_day(cs: CompeteScenario, method: str, certificate: str, label: str,
-             quiet: bool, order: list[int] | None = None) -> Any:
+             quiet: bool, order: list[int] | None = None, shared_prices: bool = False) -> Any:
     from ridecharge.compete.day import simulate_compete
 
     if quiet:
-        return simulate_compete(cs, method=method, certificate=certificate, order=order)
+        return simulate_compete(cs, method=method, certificate=certificate, order=order,
+                                shared_prices=shared_prices)
     from tqdm import tqdm
 
     with tqdm(total=cs.base.n_minutes, desc=label, unit="min", file=sys.stderr,
               dynamic_ncols=True) as bar:
         return simulate_compete(cs, method=method, certificate=certificate, order=order,
+                                shared_prices=shared_prices,
                                 progress=lambda done: bar.update(1))

@@ -126,11 +126,13 @@ def slot_row(minute: int, res: CompeteSlotResult, names: Sequence[str],
     ``status_jacobi``, ``schemes_agree``, ``certified``, ``verdict``,
     ``variational``, ``verdict_operators``, ``variational_operators``,
     ``vi_residual_operators``, ``potential``, ``ve_value``, ``ve_gap``
-    (``potential - ve_value`` >= 0), ``prices_equal``, ``big_m``; per
+    (``potential - ve_value`` >= 0), ``prices_equal``, ``big_m``,
+    ``prices_equal_verify``; per
     station label ``s``: ``free_s``, ``used_s``, ``ve_price_s``; per
     operator ``o`` in the game and station: ``used_o_s``, ``ve_used_o_s``
     (its chargers at the variational equilibrium), ``price_o_s``,
-    ``price_requests_o_s``, ``price_net_o_s``; per player ``gain_<player>``.
+    ``price_requests_o_s``, ``price_net_o_s`` (and with ``shared_prices``
+    ``price_lower_o_s``, ``price_upper_o_s``); per player ``gain_<player>``.
     """
     row: dict[str, Any] = {
         "minute": minute, "n_operators": len(res.names), "charge_requests": charge_requests,
@@ -143,7 +145,7 @@ def slot_row(minute: int, res: CompeteSlotResult, names: Sequence[str],
         "vi_residual_operators": res.vi_residual_operators,
         "potential": res.potential, "ve_value": res.ve_value,
         "ve_gap": res.potential - res.ve_value, "prices_equal": res.prices_equal,
-        "big_m": res.big_m,
+        "big_m": res.big_m, "prices_equal_verify": res.prices_equal_verify,
     }
     for j, lab in enumerate(labels):
         row[f"free_{lab}"] = res.free_chargers[j]
@@ -162,6 +164,9 @@ def slot_row(minute: int, res: CompeteSlotResult, names: Sequence[str],
             row[f"used_{name}_{lab}"] = int(res.capacity_by_operator[k, j])
             if res.ve_capacity_by_operator.size:
                 row[f"ve_used_{name}_{lab}"] = int(res.ve_capacity_by_operator[k, j])
+            if res.price_lower.size:
+                row[f"price_lower_{name}_{lab}"] = res.price_lower[k, j]
+                row[f"price_upper_{name}_{lab}"] = res.price_upper[k, j]
             if res.prices.size:
                 row[f"price_{name}_{lab}"] = res.prices[k, j]
                 row[f"price_requests_{name}_{lab}"] = res.price_requests[k, j]
@@ -181,6 +186,7 @@ def simulate_compete(
     compare: bool = True,
     order: Sequence[int] | None = None,
     progress: Callable[[int], Any] | None = None,
+    shared_prices: bool = False,
 ) -> CompeteDayResult:
     """Simulate the day of :class:`CompeteScenario` (module docstring).
 
@@ -202,6 +208,9 @@ def simulate_compete(
         Operators' order in Gauss–Seidel sweeps (default: as listed).
     progress : callable, optional
         ``progress(minutes_done)`` after each minute (e.g. a tqdm update).
+    shared_prices : bool, default False
+        :func:`ridecharge.compete.solve_compete_slot`'s option (verify's
+        price ranges and equal-prices answer on every slot; slower).
 
     Returns
     -------
@@ -284,7 +293,7 @@ def simulate_compete(
             res = solve_compete_slot(
                 inst, method=method, maxiter=base.slot_maxiter, tol=base.slot_tol,
                 incentives=base.issues_charge_requests, certificate=certificate,
-                compare=compare,
+                compare=compare, shared_prices=shared_prices,
                 order=None if order is None else [present.index(k) for k in order
                                                   if k in present])
             row = slot_row(states[0].minute, res, names, labels, int(req.size))

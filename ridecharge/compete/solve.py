@@ -140,6 +140,14 @@ class CompeteSlotResult:
     big_m : float
         :attr:`CompeteInstance.big_m`.
     message : str
+    prices_equal_verify : str or None
+        ``shared_prices=True``: :func:`gnep.verify`'s answer on the
+        sub-game whether prices common to all operators fit ("yes", "no",
+        "inconclusive"; :mod:`gnep.prices`), None otherwise.
+    price_lower, price_upper : ndarray, shape (K, S)
+        ``shared_prices=True``: the range of each operator's multiplier of
+        each station row over all multipliers that fit [cost units per
+        charger] (NaN: no row or not estimated).
     """
 
     names: tuple[str, ...]
@@ -173,6 +181,9 @@ class CompeteSlotResult:
     ve_capacity_by_operator: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=int))
     big_m: float = float("nan")
     message: str = ""
+    prices_equal_verify: str | None = None
+    price_lower: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    price_upper: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
 
 def _same_point(a: _Run, b: _Run) -> bool:
@@ -220,6 +231,7 @@ def solve_compete_slot(
     verify_tol: float = 1e-6,
     merit: bool = False,
     compare: bool = True,
+    shared_prices: bool = False,
 ) -> CompeteSlotResult:
     """Solve one slot of the competing-operators game and certify the dispatched point.
 
@@ -248,6 +260,12 @@ def solve_compete_slot(
     compare : bool, default True
         Run both schemes (to report whether they agree); ``False`` runs
         only what is needed.
+    shared_prices : bool, default False
+        With ``certificate="verify"``: also let :func:`gnep.verify` estimate
+        every operator's multipliers of the shared rows of the sub-game with
+        their ranges (:mod:`gnep.prices`) and say whether common prices fit
+        (``prices_equal_verify``, ``price_lower``, ``price_upper``); about
+        three times the sub-game's verification cost.
 
     Returns
     -------
@@ -336,9 +354,12 @@ def solve_compete_slot(
                           vi_residual_operators=0.0)
             else:
                 z = compete_vector(inst, run.request_evs, run.y_rides, run.y_charges)
-                rep = gnep.verify(game, z, verify_tol, merit=merit)
+                rep = gnep.verify(game, z, verify_tol, merit=merit, prices=False)
                 sub = operators_game(inst, run.y_rides, run.y_charges)
-                rep_ops = gnep.verify(sub, z[: sub.n], verify_tol, merit=merit)
+                rep_ops = gnep.verify(sub, z[: sub.n], verify_tol, merit=merit,
+                                      prices=shared_prices)
+                if shared_prices:
+                    kw.update(_verify_prices(inst, sub, rep_ops))
                 certified = rep.verdict == "equilibrium"
                 kw.update(verdict=rep.verdict, variational=rep.variational,
                           verdict_operators=rep_ops.verdict,
@@ -369,6 +390,31 @@ def solve_compete_slot(
         capacity_by_operator=by_operator,
         free_chargers=inst.free_chargers.copy(), gains=gains, certified=certified,
         big_m=inst.big_m, message=message, **kw)
+
+
+def _verify_prices(inst: CompeteInstance, sub: object, report: object) -> dict:
+    """``verify``'s price ranges of the station rows per operator, and its equal-prices answer."""
+    from ridecharge.compete.game import _Layout, shared_polyhedron
+
+    K, S = inst.n_operators, inst.n_stations
+    lower = np.full((K, S), np.nan)
+    upper = np.full((K, S), np.nan)
+    prices = getattr(report, "prices", None)
+    if prices is None:
+        return {"prices_equal_verify": None, "price_lower": lower, "price_upper": upper}
+    lay = _Layout(inst)
+    A, _, _, n_st = shared_polyhedron(lay)
+    first = A.shape[0] - n_st
+    names = list(getattr(sub, "names", ()))
+    for k, name in enumerate(inst.names):
+        if f"rsp:{name}" not in names:
+            continue
+        pp = prices.players[names.index(f"rsp:{name}")]
+        for r, st in enumerate(lay.finite_stations):
+            if pp.lower.size:
+                lower[k, st] = pp.lower[first + r]
+                upper[k, st] = pp.upper[first + r]
+    return {"prices_equal_verify": prices.equal, "price_lower": lower, "price_upper": upper}
 
 
 def _replace_certificate(base: SlotResult, gains: dict[str, float], certified: bool) -> SlotResult:

@@ -171,3 +171,28 @@ def test_one_operator_on_real_slots_of_a_day() -> None:
                                  compare=False).operators[0]
         assert np.array_equal(got.x, ref.x) and np.array_equal(got.y, ref.y)  # type: ignore[attr-defined]
         assert (got.status, got.nit, got.certified) == (ref.status, ref.nit, ref.certified)  # type: ignore[attr-defined]
+
+
+def test_verify_price_ranges_on_the_one_charger_slot() -> None:
+    fair = solve_compete_slot(_one_charger(0.0, 1.0), shared_prices=True)
+    unfair = solve_compete_slot(_one_charger(1.0, 0.0), shared_prices=True)
+    # by hand (M = 5): the holder's multiplier may be anything in [0, M - (d - y)], the
+    # other operator's at least M - d; the ranges meet only when the holder is the cheaper EV
+    assert fair.prices_equal_verify == "yes" and unfair.prices_equal_verify == "no"
+    assert unfair.price_lower[1, 0] == pytest.approx(unfair.big_m - 0.0, abs=1e-6)
+    assert unfair.price_upper[0, 0] == pytest.approx(unfair.big_m - 0.5, abs=1e-6)
+    assert np.isinf(unfair.price_upper[1, 0])
+    # HiGHS reports unequal prices at the fair (variational) point: degenerate duals
+    assert not fair.prices_equal and fair.variational_operators == "yes"
+
+
+@settings(max_examples=25)
+@given(st.integers(0, 10**6))
+def test_equal_prices_answer_is_the_variational_answer(seed: int) -> None:
+    res = solve_compete_slot(_random(seed), shared_prices=True, compare=False)
+    if res.verdict_operators == "equilibrium" and res.prices_equal_verify != "inconclusive":
+        assert (res.prices_equal_verify == "yes") == (res.variational_operators == "yes")
+    # every HiGHS dual lies in verify's range of multipliers (two independent computations)
+    finite = ~np.isnan(res.price_lower)
+    assert (res.prices[finite] >= res.price_lower[finite] - 1e-6 * res.big_m).all()
+    assert (res.prices[finite] <= res.price_upper[finite] + 1e-6 * res.big_m).all()

@@ -5,7 +5,12 @@ Usage (from the repository root)::
     ridecharge compete --seeds 0 1 2 --out runs/compete
     ridecharge compete --seeds 0 1 2 --chargers unlimited --methods gauss-seidel \\
         --certificate fast --out runs/compete-unlimited
-    python docs/compete_figures.py --runs runs/compete --unlimited runs/compete-unlimited
+    ridecharge compete --configs two-50 two-100 --order B A --methods gauss-seidel \\
+        --seeds 0 1 2 --out runs/compete-b-first
+    ridecharge compete --configs two-50 two-100 --methods gauss-seidel --seeds 0 1 2 \\
+        --shared-prices --out runs/compete-prices
+    python docs/compete_figures.py --runs runs/compete --unlimited runs/compete-unlimited \\
+        --reversed runs/compete-b-first --prices runs/compete-prices
 
 Writes ``docs/compete_figures/*.png`` (committed: ``docs/figures/`` is
 regenerated whole by ``docs/gen_figures.py`` at every site build) and prints
@@ -65,6 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", default="runs/compete", help="a 'ridecharge compete' folder")
     parser.add_argument("--reversed", help="optional: a 'ridecharge compete --order B A "
                                            "--methods gauss-seidel' folder (B moves first)")
+    parser.add_argument("--prices", help="optional: a 'ridecharge compete --shared-prices' "
+                                         "folder, for the equal-prices table")
     parser.add_argument("--unlimited", help="optional: a 'ridecharge compete --chargers "
                                             "unlimited' folder, for the reference table")
     args = parser.parse_args(argv)
@@ -263,6 +270,35 @@ def main(argv: list[str] | None = None) -> int:
                   f"{len(non) / n_seeds:.1f} ({100 * len(non) / len(g):.1f} %) | "
                   f"{100 * (b_now > b_ve).mean():.0f} % | {100 * (b_now < b_ve).mean():.0f} % | "
                   f"{int((non['ve_gap'] > non['big_m'] / 2).sum())} |")
+
+    if args.prices:
+        ps = _slots(Path(args.prices))
+        pj = ps[ps["n_operators"] > 1]
+        print("\nEqual prices by gnep.verify (ranges of multipliers) on the slots with both "
+              "operators (totals over the seeds):\n")
+        print("| config | slots | no row involves both operators | verify: common "
+              "prices fit | do not fit | inconclusive | agrees with the VI answer | HiGHS "
+              "prices unequal where common prices fit |")
+        print("|---|---:|---:|---:|---:|---:|---:|---:|")
+        for c in ("two-50", "two-100"):
+            g = pj[pj["config"] == c]
+            eq = g["prices_equal_verify"]
+            decided = g[eq.isin(["yes", "no"])]
+            agree = ((decided["prices_equal_verify"] == "yes")
+                     == (decided["variational_operators"] == "yes")).sum()
+            fit = g[eq == "yes"]
+            print(f"| {c} | {len(g)} | {int((eq == 'not applicable').sum())} | "
+                  f"{int((eq == 'yes').sum())} | {int((eq == 'no').sum())} | "
+                  f"{int((eq == 'inconclusive').sum())} | {int(agree)} of {len(decided)} | "
+                  f"{int((~fit['prices_equal'].astype(bool)).sum())} of {len(fit)} |")
+
+    if args.prices:
+        again = pd.read_csv(Path(args.prices) / "compete.csv")
+        ref = table[table["method"] == "gauss-seidel"]
+        m = again.merge(ref, on=["config", "seed", "operator"], suffixes=("_p", "_r"))
+        same = bool((m["rides_served_p"] == m["rides_served_r"]).all()
+                    and (m["pl_percent_p"] - m["pl_percent_r"]).abs().max() == 0.0)
+        print(f"\nthe --shared-prices days equal the Gauss–Seidel days (served rides, PL): {same}")
 
     print("\nQ3. Both schemes on every slot of the days dispatched by Gauss–Seidel, and the "
           "days dispatched by each (totals over the seeds):\n")

@@ -18,6 +18,9 @@ The package holds, by responsibility,
   (:class:`SlotGap`, :class:`SlotMerit`; the merit is one Clarabel QP per
   block; a cached cvxpy variant and the generic
   :func:`gnep.regularized_gap` are available for checking);
+- :mod:`~ridecharge.slot.dual` -- the RSP block's merit bounded from above
+  by assignment duals (Bellman-Ford potentials, no QP): the merit's fast
+  path when the point's assignment is optimal;
 - :mod:`~ridecharge.slot.adapter` -- :func:`slot_game`: the same game as a
   :class:`gnep.Game` (three players ``rsp``, ``evs``, ``puc``) so that the
   generic solvers and verifiers of :mod:`gnep` apply, and the generic

@@ -65,6 +65,7 @@ import numpy as np
 from gnep.exceptions import InvalidInputError, SolverError
 from ridecharge.incentives import puc_best_totals
 from ridecharge.slot.adapter import slot_game
+from ridecharge.slot.dual import assignment_potentials, rsp_merit_bound
 from ridecharge.slot.instance import SlotInstance, _Kernel, _kernel
 from ridecharge.slot.vector import _pair_incidence, _slot_blocks, slot_unstack, slot_vector
 
@@ -695,11 +696,14 @@ class _DirectProjection:
         bmin: np.ndarray,
         bmax: np.ndarray,
         x: np.ndarray | None = None,
+        skip_x: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         import scipy.sparse as sp
 
         hx = np.zeros(0)
-        if self.n_x:
+        if skip_x:
+            hx = np.zeros(self.n_x) if x is None else x
+        elif self.n_x:
             point = np.zeros(self.n_x) if x is None else x
             hx = _assignment_projection(vx, self.evs, self.requests, point)
         if not self.n_c:
@@ -733,6 +737,10 @@ class SlotMerit:
         ``relative_tol * s_i(z)`` with ``s_i`` the player's own scale (the
         same as :class:`SlotGap`'s): a block's merit counts as zero below
         its own tolerance, never below another block's.
+    bounded : tuple of str
+        Blocks whose value is an upper bound from assignment duals
+        (``slot_merit(rsp_dual=True)``, :mod:`ridecharge.slot.dual`), not
+        the projection's value: the exact merit lies in ``[0, value]``.
 
     Notes
     -----
@@ -748,6 +756,7 @@ class SlotMerit:
     value: float
     values: dict[str, float]
     tols: dict[str, float]
+    bounded: tuple[str, ...] = ()
 
     @property
     def tol(self) -> float:
@@ -766,13 +775,19 @@ class SlotMerit:
 
 
 def _merit_scales(
-    instance: SlotInstance, z: np.ndarray, F: np.ndarray, blocks: dict[str, Any]
+    instance: SlotInstance, z: np.ndarray, F: np.ndarray, blocks: dict[str, Any],
+    rsp_scale: float | None = None,
 ) -> dict[str, float]:
-    """Each block's scale ``s_i(z)``, as in :func:`_ni_gap` but for any (fractional) ``z``."""
+    """Each block's scale ``s_i(z)``, as in :func:`_ni_gap` but for any (fractional) ``z``.
+
+    ``rsp_scale`` replaces the RSP's (one assignment) when given.
+    """
     kernel = _kernel(instance)
     scales: dict[str, float] = {}
     sr, sc = blocks["yr"], blocks["yc"]
-    if kernel.any_pair:
+    if rsp_scale is not None:
+        scales["rsp"] = rsp_scale
+    elif kernel.any_pair:
         _, y_ride, y_charge = slot_unstack(
             instance, z, incentives=blocks["with_charge"], ev_player=sr is not None
         )
@@ -802,6 +817,7 @@ def slot_merit(
     ev_player: bool = True,
     relative_tol: float = 1e-8,
     solver: str = "clarabel",
+    rsp_dual: bool = True,
 ) -> SlotMerit:
     """Fukushima's regularized gap of the slot's QVI, with ``H = I``, per player block.
 
@@ -848,12 +864,20 @@ def slot_merit(
         ``"gnep"``: the generic :func:`gnep.regularized_gap` on
         :func:`slot_game` (per-player projections, polished; much slower
         for large slots), split into blocks from its ``h``.
+    rsp_dual : bool, default True
+        With ``solver="clarabel"``: bound the RSP block first by assignment
+        duals (:mod:`ridecharge.slot.dual`, no QP). When the bound is within
+        the block's tolerance -- taken on the conservative scale
+        ``-<F_x, x>`` of the point, at most the exact scale -- the block is
+        certified with that bound as its value (``SlotMerit.bounded``);
+        otherwise the exact projection runs as with ``rsp_dual=False``.
 
     Returns
     -------
     SlotMerit
-        ``.value`` the merit, ``.values`` / ``.tols`` per block and
-        ``.zero`` the certificate.
+        ``.value`` the merit, ``.values`` / ``.tols`` per block,
+        ``.zero`` the certificate and ``.bounded`` the blocks whose value is
+        a dual upper bound.
 
     Raises
     ------
@@ -882,7 +906,11 @@ def slot_merit(
     F = _pseudo_gradient(instance, z, blocks)
     v = z - F
     sx, sr, sc = blocks["x"], blocks["yr"], blocks["yc"]
-    tols = {k: relative_tol * s for k, s in _merit_scales(instance, z, F, blocks).items()}
+    bound = None
+    if rsp_dual and solver == "clarabel" and _kernel(instance).any_pair:
+        bound = _rsp_dual_bound(instance, z[sx], F[sx], relative_tol)
+    tols = {k: relative_tol * s for k, s in _merit_scales(
+        instance, z, F, blocks, None if bound is None else bound[1]).items()}
     n_rx = instance.ride_pairs[0].size
     xc = z[sx][n_rx:]
     if not _kernel(instance).any_pair:
@@ -906,7 +934,8 @@ def slot_merit(
         vc = v[sc] if sc is not None else np.zeros(0)
         if isinstance(problem, _DirectProjection):
             hx, hc = problem.project(
-                v[sx], vc, xc, instance.rho_min, instance.rho_max, x=z[sx]
+                v[sx], vc, xc, instance.rho_min, instance.rho_max, x=z[sx],
+                skip_x=bound is not None,
             )
         else:
             hx, hc = problem.project(v[sx], vc, xc, instance.rho_min, instance.rho_max)
@@ -920,8 +949,44 @@ def slot_merit(
     values = {}
     for name, part in (("rsp", sx), ("evs", sr), ("puc", sc)):
         if part is not None:
-            values[name] = float(-(F[part] @ d[part]) - 0.5 * (d[part] @ d[part]))
-    return SlotMerit(float(sum(values.values())), values, tols)
+            values[name] = -_dot(F[part], d[part]) - 0.5 * _dot(d[part], d[part])
+    if bound is not None:
+        values["rsp"] = bound[0]
+    return SlotMerit(float(sum(values.values())), values, tols,
+                     ("rsp",) if bound is not None else ())
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """``a . b`` by a pairwise sum, not BLAS: a multithreaded ``ddot`` on a loaded
+    machine cost milliseconds per call on 10^5 entries (``benchmarks/RESULTS.md``)."""
+    return float(np.add.reduce(a * b))
+
+
+def _rsp_dual_bound(
+    instance: SlotInstance, x: np.ndarray, F: np.ndarray, relative_tol: float
+) -> tuple[float, float] | None:
+    """``(U, scale)`` when assignment duals certify the RSP block's merit, else ``None``.
+
+    ``scale = -<F, x>`` is at most the block's exact scale ``-min_X <F, .>``
+    (``F < 0`` and ``x`` in ``X``), so ``U <= relative_tol * scale`` implies
+    the exact block test; ``U`` bounds the block's merit from above
+    (:func:`ridecharge.slot.dual.rsp_merit_bound`).
+    """
+    p = instance.n_rides
+    r_ev, r_req = instance.ride_pairs
+    c_ev, c_req = instance.charge_pairs
+    evs = np.concatenate([r_ev, c_ev])
+    requests = np.concatenate([r_req, c_req + p])
+    n_requests = p + instance.n_charges
+    found = assignment_potentials(evs, requests, F, x, instance.n_evs, n_requests)
+    if found is None:
+        return None
+    lam, mu, _, _ = found
+    value = rsp_merit_bound(evs, requests, F, x, lam, mu)
+    scale = -_dot(F, x)
+    if not (np.isfinite(value) and value <= relative_tol * scale):
+        return None
+    return value, scale
 
 
 def _pseudo_gradient(instance: SlotInstance, z: np.ndarray, blocks: dict[str, Any]) -> np.ndarray:

@@ -455,9 +455,10 @@ def slot_arrays(tables: SlotTables, fleet: Fleet, cand: np.ndarray, origin: np.n
     q = req_station.size
     node_c = fleet.node[cand]
     soc_c = fleet.soc[cand][:, None]
-    node_col = node_c[:, None]
-    c_ride = tables.hops[node_col, origin]
-    r_feas = soc_c >= tables.ride_soc[node_col, origin, dest]
+    # per-area rows first (A x p), then one row gather per EV: the same values as
+    # indexing the (A, A, A) table per (EV, ride), at a fraction of the cost
+    c_ride = tables.hops[:, origin][node_c]
+    r_feas = soc_c >= tables.ride_soc[:, origin, dest][node_c]
     if cand.size * (p + q) >= reduce_min_entries:
         keep, req_station = reduce_slot(tables, fleet, cand, node_c, soc_c, r_feas, req_station)
         q = req_station.size
@@ -482,7 +483,7 @@ def slot_arrays(tables: SlotTables, fleet: Fleet, cand: np.ndarray, origin: np.n
         f_station &= soc_c <= tables.charge_cap
         if tables.interrupt:
             f_station &= (status[cand[:n_base]] == IDLE)[:, None]
-        d_cost = tables.station_hops[node_c][:, req_station]
+        d_cost = tables.station_hops[:, req_station][node_c]
         c_feas = f_station[:, req_station]
         extra = cand.size - n_base
         if extra:

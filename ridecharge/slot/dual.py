@@ -79,7 +79,7 @@ def assignment_potentials(
     (assigned pairs), ``pi_i >= 0 >= pi_j`` and ``pi = 0`` at unassigned
     rows and columns: difference constraints, solved by shortest paths from
     a root joined to the unassigned rows and to every column. Each sweep
-    relaxes every pair once (a segment minimum per column) and each
+    relaxes every pair once (an unbuffered minimum per column) and each
     assigned row from its column.
     """
     if x.size == 0:
@@ -95,10 +95,6 @@ def assignment_potentials(
     mate_cost = np.zeros(n_evs)
     mate_cost[evs[assigned]] = F[assigned]
     matched = row_mate >= 0
-    order = np.argsort(requests, kind="stable")
-    col_sorted, ev_sorted, f_sorted = requests[order], evs[order], F[order]
-    starts = np.flatnonzero(np.r_[True, col_sorted[1:] != col_sorted[:-1]])
-    cols = col_sorted[starts]
     d_row = np.where(matched, np.inf, 0.0)
     d_col = np.zeros(n_requests)
     # round-off cycles of weight ~0 must not relax forever
@@ -108,9 +104,8 @@ def assignment_potentials(
     sweeps = 0
     while sweeps < cap:
         sweeps += 1
-        best = np.minimum.reduceat(d_row[ev_sorted] + f_sorted, starts)
         new_col = d_col.copy()
-        new_col[cols] = np.minimum(d_col[cols], best)
+        np.minimum.at(new_col, requests, d_row[evs] + F)
         new_row = np.where(matched, np.minimum(d_row, new_col[row_mate] - mate_cost), 0.0)
         moved = bool(np.any(new_col < d_col - eps) or np.any(new_row < d_row - eps))
         d_col, d_row = new_col, new_row

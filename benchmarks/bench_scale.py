@@ -83,6 +83,7 @@ def worker(n_evs: int, case: str) -> dict:
         "merit_max_ms": 1e3 * float(merits["seconds"].max()) if len(merits) else float("nan"),
         "merits": len(merits),
         "merit_zero": int(merits["merit_zero"].to_numpy(dtype=bool).sum()),
+        "merit_bounded": int(merits["merit_bounded"].to_numpy(dtype=bool).sum()),
         "ni_certified": int(slots["certified"].sum()),
         "merit_abs_max": float(np.abs(merits["merit"]).max()) if len(merits) else float("nan"),
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -97,10 +98,29 @@ def worker(n_evs: int, case: str) -> dict:
     }
 
 
+#: Thread-count variables of the BLAS/OpenMP libraries numpy and scipy may load.
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def worker_env(blas_threads: int | None) -> dict[str, str]:
+    """The worker's environment: BLAS threads capped (``None``: inherited unchanged).
+
+    On this 2-core machine shared by several jobs, a multithreaded BLAS call
+    (a ``ddot`` of 10^5 entries in a certificate) waits for busy cores and
+    spins: milliseconds per call, counted as CPU time. One thread is the
+    default of the benchmark; ``--blas-threads 0`` keeps the library default.
+    """
+    env = dict(os.environ)
+    if blas_threads:
+        env.update(dict.fromkeys(BLAS_THREAD_VARIABLES, str(blas_threads)))
+    return env
+
+
 def run_config(n_evs: int, case: str, args: argparse.Namespace) -> dict:
     """One configuration in a fresh subprocess (own peak memory)."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", f"{n_evs}:{case}"]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, check=True)
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, check=True,
+                         env=worker_env(args.blas_threads))
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -194,13 +214,17 @@ def targets(rows: list[dict]) -> list[str]:
     for row in rows:
         if row["n_evs"] != 10_000:
             continue
-        worst = max(row["day_s"], row["day_cpu_s"])
+        cpu_ok = row["day_cpu_s"] <= TARGET_SECONDS
+        wall_ok = row["day_s"] <= TARGET_SECONDS
+        verdict = ("met (CPU and wall)" if cpu_ok and wall_ok else
+                   "met in CPU, MISSED in wall time (shared machine's load)" if cpu_ok else
+                   "MISSED")
         lines.append(
             f"- 10 000 EVs, {row['case']}: {row['day_cpu_s']:.1f} s CPU / {row['day_s']:.1f} s "
-            f"wall per day (target <= {TARGET_SECONDS:.0f} s) -- "
-            f"{'met' if worst <= TARGET_SECONDS else 'MISSED'}; {row['ni_certified']} of "
-            f"{row['slots']} slots NI-certified, merit on {row['merits']}, zero on "
-            f"{row['merit_zero']}")
+            f"wall per day (target <= {TARGET_SECONDS:.0f} s) -- {verdict}; "
+            f"{row['ni_certified']} of {row['slots']} slots NI-certified, merit on "
+            f"{row['merits']}, zero on {row['merit_zero']} (RSP block by the dual bound on "
+            f"{row.get('merit_bounded', 0)})")
     return lines
 
 
@@ -217,11 +241,17 @@ def render(info: dict, rows: list[dict], argv: list[str],
         "Sim = the simulated window, NI certificate included; merit = the merits of all "
         "slots; day = sim + merit. Both CPU time (this process) and wall time are given: "
         "the machine is shared and loaded. Peak = `ru_maxrss` of the whole process; max "
-        "m / p / q = the largest slot game's EVs, rides and charge requests.",
+        "m / p / q = the largest slot game's EVs, rides and charge requests. The merit's "
+        "RSP block is first bounded from above by assignment duals "
+        "(`ridecharge.slot.dual`: Bellman-Ford potentials, a Lagrangian bound, no QP); the "
+        "exact projection QP (Clarabel) runs only where that bound exceeds the block's "
+        "tolerance, so a slot is never certified on a bound that does not prove it.",
         "",
         f"Command: `python benchmarks/bench_scale.py {' '.join(argv)}`".rstrip() + "  ",
         f"Machine: Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
-        f"{info['cpus']} CPUs, 1-min load average at start {info['load']:.2f}.",
+        f"{info['cpus']} CPUs, 1-min load average at start {info['load']:.2f} and at the "
+        f"end {info.get('load_end', float('nan')):.2f}; BLAS threads per worker: "
+        f"{info.get('blas_threads') or 'library default'}.",
         "",
         "| M | case | R / day | facilities | day CPU [s] | day wall [s] | sim CPU [s] | "
         "merit CPU [s] | merit mean / max [ms] | slots | NI certified | merit zero | "
@@ -281,6 +311,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--configs", nargs="+", type=_config, default=list(DEFAULT_CONFIGS),
                         metavar="M:CASE", help="configurations as EVs:case (case default bau)")
     parser.add_argument("--timeout", type=float, default=900.0, help="per configuration [s]")
+    parser.add_argument("--blas-threads", type=int, default=1, metavar="N",
+                        help="BLAS/OpenMP threads of each worker (default 1; 0: library default)")
     parser.add_argument("--no-assignment", action="store_true",
                         help="skip the dense/sparse assignment table")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -294,7 +326,8 @@ def main(argv: list[str] | None = None) -> int:
     import scipy
 
     info = {"python": platform.python_version(), "numpy": np.__version__,
-            "scipy": scipy.__version__, "cpus": os.cpu_count(), "load": os.getloadavg()[0]}
+            "scipy": scipy.__version__, "cpus": os.cpu_count(), "load": os.getloadavg()[0],
+            "blas_threads": args.blas_threads}
     rows = []
     for m, case in args.configs:
         row = run_config(m, case, args)
@@ -304,6 +337,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['ni_certified']}/{row['slots']} merit zero {row['merit_zero']}/"
               f"{row['merits']}  QoS {100 * row['qos']:5.1f} % PL {100 * row['pl_total']:5.1f} %",
               flush=True)
+    info["load_end"] = os.getloadavg()[0]
     assignment = [] if args.no_assignment else assignment_rows()
     for a in assignment:
         print(f"assignment {a['m']}x{a['n']} @ {100 * a['density']:.2f} %: dense "

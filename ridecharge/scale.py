@@ -451,8 +451,8 @@ class ScaleScenario:
         )
 
 
-_MERIT_COLUMNS = ("minute", "slot", "merit", "merit_tol", "merit_zero", "ni_gap", "n_evs",
-                  "n_requests", "n_pairs", "seconds")
+_MERIT_COLUMNS = ("minute", "slot", "merit", "merit_tol", "merit_zero", "merit_bounded",
+                  "ni_gap", "n_evs", "n_requests", "n_pairs", "seconds")
 
 
 class _SlotProbe:
@@ -491,8 +491,7 @@ class _SlotProbe:
             start, cpu = time.perf_counter(), time.process_time()
             p = instance.n_rides
             request_ev = np.concatenate([result.ride_ev, result.charge_ev])
-            pairs = int(np.count_nonzero(instance.ride_feasible)
-                        + np.count_nonzero(instance.charge_feasible))
+            pairs = int(instance.ride_pairs[0].size + instance.charge_pairs[0].size)
             certificate = self._slot.slot_merit(
                 instance, request_ev, result.y[:, :p], result.y[:, p:],
                 incentives=kwargs.get("incentives", True),
@@ -502,8 +501,8 @@ class _SlotProbe:
             self.merit_seconds += seconds
             self.merit_cpu_seconds += time.process_time() - cpu
             self.merits.append((self._sim.minute, index, certificate.value, certificate.tol,
-                                certificate.zero, result.ni_gap, instance.n_evs,
-                                request_ev.size, pairs, seconds))
+                                certificate.zero, bool(certificate.bounded), result.ni_gap,
+                                instance.n_evs, request_ev.size, pairs, seconds))
         return result
 
 
@@ -531,7 +530,9 @@ class ScaleRun:
         One row per solved slot (empty with ``merit=False``): ``minute``,
         ``slot`` (solving index), ``merit``, ``merit_tol`` (the sum of the
         per-block tolerances), ``merit_zero`` (every block's merit within its
-        own tolerance: the certificate), ``ni_gap``, ``n_evs``,
+        own tolerance: the certificate), ``merit_bounded`` (a block's value
+        is the assignment-dual upper bound, :attr:`ridecharge.slot.SlotMerit.bounded`),
+        ``ni_gap``, ``n_evs``,
         ``n_requests``, ``n_pairs`` (feasible pairs), ``seconds`` (wall time
         of this slot's merit [s]).
     iterations : dict

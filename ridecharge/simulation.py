@@ -687,9 +687,16 @@ class Simulation:
         if arrays.rows.size == 0:
             return None
         c_ride = arrays.ride_cost
-        w = self.ride_bid[rides] - self.alpha[r] * (c_ride + self._ride_trip[rides])
-        if arrays.occupied is not None and self.beta[r]:
-            w += (self.beta[r] * arrays.occupied)[:, None]
+        if arrays.occupied is None:
+            # stationary rows only: w depends on the EV's area alone, so one row per
+            # area and a gather (the same values as the (EV, ride) formula below)
+            hops = self.tables.hops[:, self.ride_origin[rides]].astype(float)
+            w = (self.ride_bid[rides] - self.alpha[r] * (hops + self._ride_trip[rides]))[
+                fleet.node[arrays.cand[arrays.rows]]]
+        else:
+            w = self.ride_bid[rides] - self.alpha[r] * (c_ride + self._ride_trip[rides])
+            if self.beta[r]:
+                w += (self.beta[r] * arrays.occupied)[:, None]
         rho_min, rho_max = self.charge_incentive_bounds()
         instance = self._slot_module().SlotInstance(
             ride_cost=c_ride,

@@ -479,12 +479,12 @@ def slot_arrays(tables: SlotTables, fleet: Fleet, cand: np.ndarray, origin: np.n
             occupied[n_base:] = fleet.occupied[busy]
 
     if q:
-        f_station = soc_c >= tables.station_soc[node_c]
-        f_station &= soc_c <= tables.charge_cap
+        # per-area columns of the requests' stations, then one row gather per EV
+        c_feas = soc_c >= tables.station_soc[:, req_station][node_c]
+        c_feas &= soc_c <= tables.charge_cap
         if tables.interrupt:
-            f_station &= (status[cand[:n_base]] == IDLE)[:, None]
+            c_feas &= (status[cand[:n_base]] == IDLE)[:, None]
         d_cost = tables.station_hops[:, req_station][node_c]
-        c_feas = f_station[:, req_station]
         extra = cand.size - n_base
         if extra:
             d_cost = np.concatenate([d_cost, np.zeros((extra, q))])

@@ -87,12 +87,20 @@ def slot_vector(
         If the assignment uses an infeasible pair.
     """
     m, p = instance.n_evs, instance.n_rides
-    x = assignment_matrix(request_ev, m)
-    if (x[~instance.feasible] != 0).any():
-        raise InvalidInputError("request_ev: assigns an infeasible pair; use -1 (unserved)")
     rr, rj = instance.ride_pairs
     cr, cj = instance.charge_pairs
-    parts = [x[rr, rj], x[cr, cj + p]]
+    ev = np.asarray(request_ev, dtype=np.intp)
+    if ev.shape == (p + instance.n_charges,) and (ev.size == 0 or ev.max() < m):
+        # straight from the request vector (no dense (m, p + q) matrix): the same values
+        served = np.flatnonzero(ev >= 0)
+        if not instance.feasible[ev[served], served].all():
+            raise InvalidInputError("request_ev: assigns an infeasible pair; use -1 (unserved)")
+        parts = [(ev[rj] == rr).astype(float), (ev[cj + p] == cr).astype(float)]
+    else:
+        x = assignment_matrix(request_ev, m)
+        if (x[~instance.feasible] != 0).any():
+            raise InvalidInputError("request_ev: assigns an infeasible pair; use -1 (unserved)")
+        parts = [x[rr, rj], x[cr, cj + p]]
     if incentives and ev_player:
         parts.append(np.asarray(y_ride, dtype=float)[rr, rj])
     if incentives:

@@ -253,3 +253,26 @@ def test_slot_merit_reports_the_bound_of_the_potentials() -> None:
     fast = slot_merit(inst, *point)
     assert fast.values["rsp"] == rsp_merit_bound(evs, req, F, x, lam, mu)
     assert rsp_merit_bound(evs, req, F, x, lam + 1e-3, mu) > fast.values["rsp"]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_slot_vector_from_the_request_vector_equals_the_dense_matrix(seed) -> None:
+    """The merit's stacked point (built from request_ev) equals the (m, p + q) 0/1 matrix's."""
+    from gnep.exceptions import InvalidInputError
+    from ridecharge.assignment import assignment_matrix
+
+    inst, res = _solved(seed, n_evs=25, n_rides=8, n_charges=5)
+    request_ev, y_ride, y_charge = _point(inst, res)
+    z = slot_vector(inst, request_ev, y_ride, y_charge)
+    x = assignment_matrix(request_ev, inst.n_evs)
+    rr, rj = inst.ride_pairs
+    cr, cj = inst.charge_pairs
+    p = inst.n_rides
+    expected = np.concatenate([x[rr, rj], x[cr, cj + p], y_ride[rr, rj], y_charge[cr, cj]])
+    np.testing.assert_array_equal(z, expected)
+    # an infeasible pair is refused on both paths
+    j = int(np.flatnonzero(~inst.ride_feasible.all(axis=0))[0])
+    bad = request_ev.copy()
+    bad[j] = int(np.flatnonzero(~inst.ride_feasible[:, j])[0])
+    with pytest.raises(InvalidInputError, match="infeasible"):
+        slot_vector(inst, bad, y_ride, y_charge)

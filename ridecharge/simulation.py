@@ -8,23 +8,17 @@ the package attribute and ``ridecharge.simulate(...)`` stopped working.)
 :func:`simulate` runs a :class:`Simulation` over the scenario's window and
 returns a :class:`SimulationResult` (per-minute series, per-slot equilibrium
 summary, one row per ride request, :class:`~ridecharge.metrics.Metrics`).
-Each minute (:meth:`Simulation.step`) is the composition of public phases,
-which an external coordinator (several fleets sharing the stations, one
-slot game per minute for all of them) may call itself:
-
-1. :meth:`~Simulation.begin_minute`: advance the fleet one minute
-   (:meth:`ridecharge.fleet.Fleet.advance`: movement, energy, charging
-   progress, arrivals, drop-offs), start grid charging where it applies
-   (BAU low SOC; night option), collect the minute's rides;
-2. :meth:`~Simulation.station_counts` and :meth:`~Simulation.charge_requests`:
-   the PUC issues charge requests from the PV surplus (case 1/2);
-3. :meth:`~Simulation.build_slot`: a :class:`ridecharge.slot.SlotInstance`
-   from the minute's candidate EVs, ride and charge requests
-   (:mod:`ridecharge.slot_builder`), and :meth:`~Simulation.solve_slot`:
-   :func:`ridecharge.slot.solve_slot` (never a solver directly);
-4. :meth:`~Simulation.finish_slot`: record the slot, dispatch the assignment
-   (with the compliance option), update the ride outcomes;
-5. :meth:`~Simulation.end_minute`: record the minute, advance the clock.
+Each minute (:meth:`Simulation.step`) is the composition of public phases
+that an external coordinator (several fleets sharing the stations, one slot
+game per minute for all of them) may call itself (class Notes):
+:meth:`~Simulation.begin_minute` (advance the fleet, grid charging, collect
+the rides), :meth:`~Simulation.station_counts` and
+:meth:`~Simulation.charge_requests` (the PUC's requests from the PV surplus),
+:meth:`~Simulation.build_slot` and :meth:`~Simulation.solve_slot` (the
+:class:`ridecharge.slot.SlotInstance` and :func:`ridecharge.slot.solve_slot`,
+never a solver directly), :meth:`~Simulation.finish_slot` (record, dispatch
+with the compliance option) and :meth:`~Simulation.end_minute` (record the
+minute, advance the clock).
 
 Model decisions (fixed by the integrator; SPEC "The case study"):
 
@@ -120,15 +114,20 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from gnep.exceptions import InvalidInputError
-from ridecharge.fleet import CHARGING, IDLE, AdvanceReport, Fleet
+from ridecharge.fleet import IDLE, AdvanceReport, Fleet
 from ridecharge.metrics import Recorder, SlotRecorder, compute_metrics
 from ridecharge.network import Network
 from ridecharge.scenario import Scenario
 from ridecharge.simulation_inputs import build_network, pv_per_minute, window_rides
-from ridecharge.simulation_phases import MinuteState, SlotDraft, check_slot_result
+from ridecharge.simulation_phases import (
+    MinuteState,
+    RideOutcomes,
+    SlotDraft,
+    check_slot_result,
+    dispatch_slot,
+)
 from ridecharge.simulation_result import RIDE_COLUMNS, SimulationResult
 from ridecharge.slot_builder import (
     SlotTables,
@@ -156,15 +155,6 @@ REDUCE_MIN_ENTRIES = 100_000
 #: Valid ``reduce_slots`` values of :class:`Simulation`.
 REDUCE_MODES: tuple[str, ...] = ("auto", "always", "never")
 _NO_RIDES = np.zeros(0, dtype=np.int64)
-
-
-def _finite_mean(values: np.ndarray) -> float:
-    """Mean of the finite entries (nan if none)."""
-    total = float(np.add.reduce(values))
-    if math.isfinite(total):
-        return total / values.size
-    finite = values[np.isfinite(values)]
-    return float(np.add.reduce(finite)) / finite.size if finite.size else math.nan
 
 
 class Simulation:
@@ -218,7 +208,8 @@ class Simulation:
         The window's ride requests, bids [USD] and willingness draws.
     served, ride_ev, assignments, declines : ndarray
         Ride outcomes so far (``assignments`` counts accepted assignments
-        and is at most 1).
+        and is at most 1); the arrays of ``outcomes``
+        (:class:`~ridecharge.simulation_phases.RideOutcomes`).
     ride_bounds, charge_bounds : tuple of float
         Bounds of the ride and charge incentives of the slot game [-].
     station_area : ndarray of int, shape (S,)
@@ -364,13 +355,11 @@ class Simulation:
         )
         self.initial_soc = soc.copy()
 
-        self.served = np.zeros(n_rides, dtype=bool)
-        self.ride_ev = np.full(n_rides, -1, dtype=np.int64)
-        self.assigned_minute = np.full(n_rides, -1, dtype=np.int64)
-        self.ride_incentive = np.full(n_rides, np.nan)
-        self.shared = np.zeros(n_rides, dtype=bool)
-        self.declines = np.zeros(n_rides, dtype=np.int64)
-        self.assignments = np.zeros(n_rides, dtype=np.int64)
+        self.outcomes = RideOutcomes.empty(n_rides)
+        out = self.outcomes
+        self.served, self.ride_ev, self.assigned_minute = out.served, out.ev, out.assigned_minute
+        self.ride_incentive, self.shared = out.incentive, out.shared
+        self.declines, self.assignments = out.declines, out.assignments
         self._carried = _NO_RIDES
         self._ride_ids = np.arange(n_rides, dtype=np.int64)
 
@@ -785,66 +774,15 @@ class Simulation:
         state.finished = True
 
     def _dispatch(self, state: MinuteState, draft: SlotDraft | None, result: Any) -> None:
-        """Dispatch a solved slot (or none) and update the ride outcomes."""
-        fleet = self.fleet
+        """Dispatch a solved slot (or none), update the ride outcomes and the declines."""
         rides = state.rides
-        t = state.minute
-        mean_ride = mean_charge = math.nan
-        served_now = charges_now = 0
-        declined = _NO_RIDES
-        if draft is not None:
-            arrays = draft.arrays
-            rows, cand, n_base = arrays.rows, arrays.cand, arrays.n_base
-            ride_row = result.ride_ev
-            assigned = (ride_row >= 0).nonzero()[0]
-            accept = self._comply(assigned.size)
-            if accept is not None:
-                declined = rides[assigned[~accept]]
-                assigned = assigned[accept]
-            served_now = assigned.size
-            if served_now:
-                pos = rows[ride_row[assigned]]
-                evs = cand[pos]
-                ids = rides[assigned]
-                incentive = result.ride_incentive[assigned]
-                shared = pos >= n_base
-                if np.count_nonzero(shared):
-                    detour = arrays.detour
-                    if detour is None:  # rows past n_base exist only with sharing rows
-                        raise RuntimeError("a shared pickup was assigned without sharing detours")
-                    fresh = ~shared
-                    s_pos = pos[shared] - n_base
-                    fleet.join_ride(evs[shared], detour[s_pos, assigned[shared]],
-                                    self.ride_willing[ids[shared]])
-                    self.shared[ids] = shared
-                    ev_f, id_f = evs[fresh], ids[fresh]
-                else:
-                    ev_f, id_f = evs, ids
-                if ev_f.size:
-                    if self.tables.interrupt:
-                        fleet.stop_charging(ev_f[fleet.status[ev_f] == CHARGING])
-                    fleet.assign_ride(ev_f, self.ride_origin[id_f], self.ride_dest[id_f],
-                                      self.ride_willing[id_f])
-                self.served[ids] = True
-                self.ride_ev[ids] = evs
-                self.assigned_minute[ids] = t
-                self.ride_incentive[ids] = incentive
-                self.assignments[ids] += 1
-                mean_ride = _finite_mean(incentive)
-            charge_row = result.charge_ev
-            if charge_row.size:
-                got = (charge_row >= 0).nonzero()[0]
-                accept = self._comply(got.size)
-                if accept is not None:
-                    got = got[accept]
-                if got.size:
-                    evs = cand[rows[charge_row[got]]]
-                    st = arrays.req_station[got]
-                    fleet.assign_charge(evs, st, self.station_area[st])
-                    charges_now = got.size
-                    mean_charge = _finite_mean(result.charge_incentive[got])
+        done = None if draft is None else dispatch_slot(
+            self.fleet, draft, result, self._comply, self.outcomes, self.ride_origin,
+            self.ride_dest, self.ride_willing, self.station_area, self.tables.interrupt)
+        served_now = 0 if done is None else done.served
         missed_now = rides.size - served_now
-        if declined.size:
+        if done is not None and done.declined.size:
+            declined = done.declined
             self.declines[declined] += 1
             if self.scenario.redispatch_declined:
                 # offered once more: a ride declined a second time is missed
@@ -853,9 +791,10 @@ class Simulation:
                 missed_now -= again.size
         state.served = int(served_now)
         state.missed = int(missed_now)
-        state.charges = int(charges_now)
-        state.mean_ride_incentive = mean_ride
-        state.mean_charge_incentive = mean_charge
+        if done is not None:
+            state.charges = done.charges
+            state.mean_ride_incentive = done.mean_ride_incentive
+            state.mean_charge_incentive = done.mean_charge_incentive
 
     def end_minute(self, state: MinuteState) -> None:
         """Phase 5: record the minute's series row and advance the clock.
@@ -930,20 +869,8 @@ class Simulation:
             series.loc[series.index[-1], "rides_missed"] += self._carried.size
         slots = self.slot_recorder.frame()
         n = int(self._ride_offsets[self.row]) if self.row else 0
-        rides = pd.DataFrame({
-            "ride": np.arange(n),
-            "minute": self.ride_minute[:n],
-            "origin": self.ride_origin[:n],
-            "destination": self.ride_dest[:n],
-            "willing": self.ride_willing[:n],
-            "bid": self.ride_bid[:n],
-            "served": self.served[:n],
-            "ev": self.ride_ev[:n],
-            "assigned_minute": self.assigned_minute[:n],
-            "incentive": self.ride_incentive[:n],
-            "shared": self.shared[:n],
-            "declines": self.declines[:n],
-        })  # fmt: skip
+        rides = self.outcomes.frame(n, self.ride_minute, self.ride_origin, self.ride_dest,
+                                    self.ride_willing, self.ride_bid)
         metrics = compute_metrics(series, slots, self.station_labels)
         counts = {"read": self.n_requests_read, "in_window": int(self.ride_minute.size),
                   "simulated": n}

@@ -19,6 +19,7 @@ Usage::
     python benchmarks/bench_scale.py                 # all configurations, table only
     python benchmarks/bench_scale.py --write         # + RESULTS.md section and PNG
     python benchmarks/bench_scale.py --configs 10000:bau --json
+    python benchmarks/bench_scale.py --configs 10000:bau 10000:case1 --baseline 38b2892 --write
 
 ``--write`` replaces (or appends) the "## City scale" section of
 ``benchmarks/RESULTS.md`` and saves ``benchmarks/scale_growth.png``.
@@ -301,6 +302,78 @@ def render(info: dict, rows: list[dict], argv: list[str],
     return "\n".join(lines)
 
 
+BASELINE_SECTION = "## Certified city day, before and after (issue 15)"
+
+
+def run_baseline_worker(commit: str, n_evs: int, case: str, args: argparse.Namespace,
+                        tree: Path) -> dict:
+    """The worker of ``commit``'s ``bench_scale.py`` (extracted to ``tree``), same environment."""
+    env = worker_env(args.blas_threads)
+    env["PYTHONPATH"] = str(tree)
+    cmd = [sys.executable, str(tree / "benchmarks" / "bench_scale.py"), "--worker",
+           f"{n_evs}:{case}"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, check=True,
+                         env=env, cwd=tree)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def compare_baseline(commit: str, args: argparse.Namespace) -> list[tuple[dict, dict]]:
+    """Each configuration with ``commit``'s code, then this tree's, back to back."""
+    import io
+    import tarfile
+    import tempfile
+
+    pairs = []
+    with tempfile.TemporaryDirectory(prefix="bench_scale_") as tmp:
+        tree = Path(tmp)
+        archive = subprocess.run(["git", "archive", "--format=tar", commit], cwd=HERE.parent,
+                                 capture_output=True, check=True).stdout
+        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+            tar.extractall(tree, filter="data")
+        for m, case in args.configs:
+            old = run_baseline_worker(commit, m, case, args, tree)
+            new = run_config(m, case, args)
+            pairs.append((old, new))
+            print(f"M={m:6d} {case:5s} day CPU {old['day_cpu_s']:7.1f} -> {new['day_cpu_s']:6.1f} s"
+                  f" (x{old['day_cpu_s'] / new['day_cpu_s']:.1f}), wall {old['day_s']:7.1f} -> "
+                  f"{new['day_s']:6.1f} s; merit zero {old['merit_zero']} -> {new['merit_zero']}"
+                  f" of {new['merits']}, NI {old['ni_certified']} -> {new['ni_certified']}",
+                  flush=True)
+    return pairs
+
+
+def render_baseline(commit: str, info: dict, pairs: list[tuple[dict, dict]],
+                    argv: list[str]) -> str:
+    lines = [
+        BASELINE_SECTION, "",
+        f"The same configurations with the code of commit `{commit}` and with this tree, "
+        "each in a fresh subprocess, run back to back (baseline first) with the same BLAS "
+        "thread cap; the rest as in \"City scale\" (every slot NI-certified inside the "
+        "simulation and its merit computed, no sampling). The ratio is baseline / new day "
+        "CPU.", "",
+        f"Command: `python benchmarks/bench_scale.py {' '.join(argv)}`".rstrip() + "  ",
+        f"Machine: Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
+        f"{info['cpus']} CPUs, 1-min load average {info['load']:.2f} at start, "
+        f"{info.get('load_end', float('nan')):.2f} at the end; BLAS threads per worker: "
+        f"{info.get('blas_threads') or 'library default'}.", "",
+        "| M | case | code | day CPU [s] | day wall [s] | sim CPU [s] | merit CPU [s] | "
+        "merit mean / max [ms] | NI certified | merit zero | QoS | PL |",
+        "|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for old, new in pairs:
+        for label, r in ((commit, old), ("new", new)):
+            lines.append(
+                f"| {r['n_evs']} | {r['case']} | {label} | {r['day_cpu_s']:.1f} | "
+                f"{r['day_s']:.1f} | {r['sim_cpu_s']:.1f} | {r['merit_cpu_s']:.1f} | "
+                f"{r['merit_mean_ms']:.1f} / {r['merit_max_ms']:.0f} | {r['ni_certified']} / "
+                f"{r['slots']} | {r['merit_zero']} / {r['merits']} | {100 * r['qos']:.1f} % | "
+                f"{100 * r['pl_total']:.1f} % |")
+    lines += ["", "Day CPU ratio (baseline / new): " + ", ".join(
+        f"{o['n_evs']} {o['case']} x{o['day_cpu_s'] / n['day_cpu_s']:.1f}" for o, n in pairs)
+        + ".", ""]
+    return "\n".join(lines)
+
+
 def _config(text: str) -> tuple[int, str]:
     m, _, case = text.partition(":")
     return int(m), case or "bau"
@@ -318,6 +391,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--write", action="store_true",
                         help="update benchmarks/RESULTS.md and the PNG")
+    parser.add_argument("--baseline", metavar="COMMIT",
+                        help="also run each configuration with COMMIT's code (git archive), "
+                             "back to back; --write then updates its own section")
     parser.add_argument("--worker", type=_config, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker is not None:
@@ -328,6 +404,13 @@ def main(argv: list[str] | None = None) -> int:
     info = {"python": platform.python_version(), "numpy": np.__version__,
             "scipy": scipy.__version__, "cpus": os.cpu_count(), "load": os.getloadavg()[0],
             "blas_threads": args.blas_threads}
+    if args.baseline:
+        pairs = compare_baseline(args.baseline, args)
+        info["load_end"] = os.getloadavg()[0]
+        if args.write:
+            write_section(BASELINE_SECTION, render_baseline(
+                args.baseline, info, pairs, sys.argv[1:] if argv is None else argv))
+        return 0
     rows = []
     for m, case in args.configs:
         row = run_config(m, case, args)

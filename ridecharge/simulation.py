@@ -252,7 +252,7 @@ class Simulation:
             req = sims[0].charge_requests(committed)   # one PUC for all fleets
             drafts = [s.build_slot(st, req, v_ch, reduce=False)
                       for s, st in zip(sims, states)]
-            results = solve_jointly(drafts)   # one SlotResult per draft.instance
+            results = solve_jointly(drafts)   # a SlotResult per draft (None for None)
             for s, st, d, res in zip(sims, states, drafts, results):
                 s.finish_slot(st, d, res)
                 s.end_minute(st)
@@ -260,7 +260,12 @@ class Simulation:
     :meth:`finish_slot` accepts any :class:`~ridecharge.slot.SlotResult`
     for ``draft.instance`` (``ride_ev``, ``charge_ev`` are instance rows or
     -1, incentives per request, status and certificates as recorded in
-    ``slots``).
+    ``slots``); ``draft.evs`` maps the instance's rows to EV indices and
+    ``draft.req_station`` its charge columns to stations. A fleet whose
+    draft is ``None`` (nothing to solve) gets ``finish_slot(state, None,
+    None)``. With ``reduce=False`` every fleet's instance has the same
+    charge columns (``req_station`` in the given order), as a joint game
+    with shared requests needs.
 
     Examples
     --------

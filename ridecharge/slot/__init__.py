@@ -18,6 +18,9 @@ The package holds, by responsibility,
   (:class:`SlotGap`, :class:`SlotMerit`; the merit is one Clarabel QP per
   block; a cached cvxpy variant and the generic
   :func:`gnep.regularized_gap` are available for checking);
+- :mod:`~ridecharge.slot.projections` -- the merit's exact projection QPs
+  (assignment polytope by EV classes and a working set, the PUC's set in
+  closed form, a cached cvxpy variant);
 - :mod:`~ridecharge.slot.dual` -- the RSP block's merit bounded from above
   by assignment duals (Bellman-Ford potentials, no QP): the merit's fast
   path when the point's assignment is optimal;

@@ -75,3 +75,24 @@ def test_the_instance_w_is_the_formula_of_each_pair() -> None:
     alpha = sim.alpha[state.row]
     expected = sim.ride_bid[rides][None, :] - alpha * (inst.ride_cost + trip[None, :])
     np.testing.assert_array_equal(inst.ride_fixed_incentive, expected)
+
+
+def test_a_soc_exactly_at_the_station_threshold_may_charge() -> None:
+    """The rule is SOC >= the trip's energy (minus round-off): equality is feasible."""
+    sim = Simulation(paper_scenario("case1", start_minute=700, end_minute=701))
+    tables, fleet = sim.tables, sim.fleet
+    sim.begin_minute()
+    i = int(np.flatnonzero(fleet.status == IDLE)[0])
+    node = int(fleet.node[i])
+    stations = np.flatnonzero(np.isfinite(tables.station_soc[node]))
+    s = int(stations[np.argmax(tables.station_soc[node, stations])])
+    fleet.soc[i] = tables.station_soc[node, s]
+    assert fleet.soc[i] <= tables.charge_cap
+    req = np.array([s])
+    cand = np.array([i])
+    none = np.zeros(0, dtype=np.int64)
+    arrays = slot_arrays(tables, fleet, cand, none, none, None, req, reduce_min_entries=np.inf)
+    assert arrays.charge_feasible.tolist() == [[True]]
+    fleet.soc[i] = np.nextafter(tables.station_soc[node, s], -np.inf)
+    arrays = slot_arrays(tables, fleet, cand, none, none, None, req, reduce_min_entries=np.inf)
+    assert arrays.rows.size == 0

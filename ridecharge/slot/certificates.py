@@ -271,14 +271,15 @@ def _ni_gap(
     scales = {"rsp": kernel.big_m * n_best - best_value, "evs": 0.0, "puc": 0.0}
     ev_gain = 0.0
     if incentives and ev_player:
-        best_cost = instance.ride_best_cost
         if y_ride is instance.ride_best_incentive:
+            # at their own best response the EVs gain nothing: their best cost (a dense
+            # (m, p) sum) is only needed below
             ev_gain = 0.0
             scales["evs"] = instance.ride_best_scale
         else:
             fr = instance.ride_feasible
             d_now = y_ride[fr] - instance.ride_fixed_incentive[fr]
-            ev_gain = float(d_now @ d_now) - best_cost
+            ev_gain = float(d_now @ d_now) - instance.ride_best_cost
             r_lo, r_hi = instance.ride_bounds
             scales["evs"] = 2.0 * (r_hi - r_lo) * float(np.abs(d_now).sum())
     puc_gain = 0.0

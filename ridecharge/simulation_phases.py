@@ -137,6 +137,11 @@ class MinuteState:
     draft: SlotDraft | None = None
 
 
+#: Fields of a slot result that finish_slot reads (dispatch and the slots table).
+_RECORDED = ("ride_ev", "charge_ev", "ride_incentive", "charge_incentive", "nit", "converged",
+             "status", "certified", "ni_gap")
+
+
 def check_slot_result(draft: SlotDraft, result: Any) -> None:
     """Check that a slot result fits the draft's instance (what finish_slot reads).
 
@@ -152,6 +157,11 @@ def check_slot_result(draft: SlotDraft, result: Any) -> None:
     gnep.exceptions.InvalidInputError
         Naming the field whose shape or rows do not fit.
     """
+    missing = [name for name in _RECORDED if not hasattr(result, name)]
+    if missing:
+        raise InvalidInputError(
+            f"finish_slot: result has no {', '.join(missing)}; pass a SlotResult (or an "
+            "object with its fields: the slots table records them).")
     m = int(draft.arrays.rows.size)
     for name, size in (("ride_ev", draft.n_rides), ("charge_ev", draft.n_charges)):
         value = np.asarray(getattr(result, name))

@@ -172,6 +172,11 @@ def test_phase_order_is_enforced() -> None:
     with pytest.raises(InvalidInputError, match="rows outside"):
         sim.finish_slot(state, draft, dataclasses.replace(
             result, ride_ev=np.full(draft.n_rides, draft.evs.size)))
+    with pytest.raises(InvalidInputError, match="no nit, converged, status, certified, ni_gap"):
+        sim.finish_slot(state, draft, type("Partial", (), {
+            "ride_ev": result.ride_ev, "charge_ev": result.charge_ev,
+            "ride_incentive": result.ride_incentive,
+            "charge_incentive": result.charge_incentive})())
     with pytest.raises(InvalidInputError, match="needs its SlotResult"):
         sim.finish_slot(state, draft, None)
     with pytest.raises(RuntimeError, match="not the one"):

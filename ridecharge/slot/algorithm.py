@@ -220,7 +220,10 @@ def slot_start(
     kernel = _kernel(instance)
     # never written to: later iterates are new arrays
     y_charge = kernel.rest_matrix if incentives else np.zeros((m, q))
-    x = kernel.assign(y_ride, y_charge)
+    # zero incentives (None) leave the assignment matrix as it is: the same matrix
+    # without a dense copy minus zeros
+    x = kernel.assign(y_ride if incentives and ev_player else None,
+                      y_charge if incentives else None)
     return x, y_ride, y_charge
 
 

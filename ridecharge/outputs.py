@@ -3,15 +3,20 @@
 Every file that ``ridecharge run`` writes is described by a schema shipped
 with the package (``ridecharge/schemas/``):
 
-============================  ==================================================
-schema                        file(s)
-============================  ==================================================
-``summary.schema.json``       ``<case>/summary.json`` (JSON Schema 2020-12)
-``series.columns.json``       ``<case>/series.csv``, ``<case>/series.parquet``
-``slots.columns.json``        ``<case>/slots.csv``
-``rides.columns.json``        ``<case>/rides.csv``
-``comparison.columns.json``   ``comparison.csv`` (several cases)
-============================  ==================================================
+================================  ================================================
+schema                            file(s)
+================================  ================================================
+``summary.schema.json``           ``<case>/summary.json`` (JSON Schema 2020-12)
+``series.columns.json``           ``<case>/series.csv``, ``<case>/series.parquet``
+``slots.columns.json``            ``<case>/slots.csv``
+``rides.columns.json``            ``<case>/rides.csv``
+``comparison.columns.json``       ``comparison.csv`` (several cases)
+``compete.columns.json``          ``compete.csv`` (``ridecharge compete``)
+``compete_slots.columns.json``    ``<config>/<method>/seed<k>/compete_slots.csv``
+================================  ================================================
+
+``ridecharge compete`` writes its per-operator folders in the case-folder
+schema above; :func:`validate_compete_run` checks a whole compete folder.
 
 A column schema lists each column's name, type (``integer``, ``number``,
 ``string``, ``boolean``), unit, range and definition; ``nullable`` columns
@@ -40,13 +45,16 @@ import numpy as np
 import pandas as pd
 
 __all__ = [
+    "COMPETE_MARKER",
     "SCHEMAS",
     "check_table",
     "column_schema",
+    "read_table",
     "rides_table",
     "schema_markdown",
     "slots_table",
     "summary_schema",
+    "validate_compete_run",
     "validate_run",
 ]
 
@@ -57,6 +65,8 @@ SCHEMAS: dict[str, str] = {
     "slots": "slots.columns.json",
     "rides": "rides.columns.json",
     "comparison": "comparison.columns.json",
+    "compete": "compete.columns.json",
+    "compete_slots": "compete_slots.columns.json",
 }
 
 _KINDS = ("integer", "number", "string", "boolean")
@@ -90,7 +100,7 @@ def column_schema(name: str) -> dict[str, Any]:
 
     Parameters
     ----------
-    name : {"series", "slots", "rides", "comparison"}
+    name : {"series", "slots", "rides", "comparison", "compete", "compete_slots"}
         The table.
 
     Returns
@@ -100,7 +110,8 @@ def column_schema(name: str) -> dict[str, Any]:
         per column: ``name``, ``type``, optional ``unit``, ``minimum``,
         ``maximum``, ``enum``, ``pattern``, ``nullable``, and ``description``)
         and optional ``field_patterns`` (the same, with a ``pattern`` on the
-        column name instead of ``name``).
+        column name instead of ``name`` and an optional display ``label``
+        such as ``used_O_N``).
 
     Raises
     ------
@@ -237,7 +248,7 @@ def check_table(frame: pd.DataFrame, name: str) -> list[str]:
     ----------
     frame : DataFrame
         The table as read back from its file (``pd.read_csv`` / ``read_parquet``).
-    name : {"series", "slots", "rides", "comparison"}
+    name : {"series", "slots", "rides", "comparison", "compete", "compete_slots"}
         Its schema.
 
     Returns
@@ -359,6 +370,150 @@ def validate_run(folder: str | Path) -> list[str]:
     return problems
 
 
+#: Marker file of a folder written whole by ``ridecharge compete``.
+COMPETE_MARKER = ".ridecharge-compete"
+
+_CASE_FILES = ("summary.json", "series.csv", "series.parquet", "slots.csv", "rides.csv",
+               "scenario.toml")
+
+
+def read_table(path: str | Path, name: str) -> pd.DataFrame:
+    """Read a published CSV table, its schema's ``string`` columns as text.
+
+    CSV has no types: a configuration named ``2026`` or chargers ``12`` must
+    read back as text where the schema says ``string``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    name : str
+        Its column schema (:func:`column_schema`).
+
+    Returns
+    -------
+    DataFrame
+        Empty cells as missing values (``NaN``), whatever the type.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a table.
+    OSError
+        If the file cannot be read.
+    """
+    schema = column_schema(name)
+    text = {f["name"]: str for f in schema["fields"] if f["type"] == "string"}
+    return pd.read_csv(path, dtype=text)  # type: ignore[arg-type]
+
+
+def _operator_columns(columns: Any) -> set[str]:
+    """Operator names in a ``compete_slots.csv`` header (``used_O_N``, ``gain_rsp:O``, ...)."""
+    names = set()
+    for column in map(str, columns):
+        m = (re.fullmatch(r"(?:ve_)?used_(.+)_[1-9]", column)
+             or re.fullmatch(r"gain_(?:rsp|evs):(.+)", column))
+        if m:
+            names.add(m.group(1))
+    return names
+
+
+def validate_compete_run(folder: str | Path) -> list[str]:
+    """Problems of a ``ridecharge compete`` output folder against the published schemas.
+
+    Checks ``compete.csv`` (``compete.columns.json``); for every run it lists
+    (configuration, method, seed) the folder ``<config>/<method>/seed<k>/``:
+    its ``compete_slots.csv`` (``compete_slots.columns.json``, one row per
+    ``joint_slots``, per-operator columns only for the run's operators) and
+    its per-operator folders, one per operator of the run and in the
+    ``ridecharge run`` case-folder schema (:func:`validate_run`). The marker
+    file must be there; any other file (a stale run, a stray file) is a
+    problem too.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The ``--out`` folder of ``ridecharge compete``.
+
+    Returns
+    -------
+    list of str
+        One line per problem, naming the file (empty: every file conforms).
+
+    Raises
+    ------
+    ImportError
+        If ``jsonschema`` is not installed (``pip install 'ridecharge[dev]'``).
+    FileNotFoundError
+        If ``folder`` has no ``compete.csv``.
+    """
+    root = Path(folder)
+    if not (root / "compete.csv").is_file():
+        raise FileNotFoundError(f"{root} holds no compete.csv: pass the --out folder of "
+                                "'ridecharge compete'.")
+    problems: list[str] = []
+    if not (root / COMPETE_MARKER).is_file():
+        problems.append(f"{COMPETE_MARKER}: missing")
+    table = read_table(root / "compete.csv", "compete")
+    problems += [f"compete.csv: {p}" for p in check_table(table, "compete")]
+    keys = ("config", "method", "seed")
+    runs: dict[tuple[str, str, str], set[str]] = {}
+    if set(keys) | {"operator", "joint_slots"} <= set(table.columns):
+        for (config, method, seed), rows in table.groupby(list(keys), sort=False):
+            runs[(str(config), str(method), f"seed{seed}")] = set(map(str, rows["operator"]))
+    counted: dict[tuple[str, str, str], Any] = {}
+    if "joint_slots" in table.columns and runs:
+        counted = {(str(c), str(m), f"seed{s}"): n for (c, m, s), n in
+                   table.groupby(list(keys), sort=False)["joint_slots"].first().items()}
+    for key, operators in runs.items():
+        where = "/".join(key)
+        run = root.joinpath(*key)
+        slots_path = run / "compete_slots.csv"
+        if not slots_path.is_file():
+            problems.append(f"{where}/compete_slots.csv: missing")
+            continue
+        slots = read_table(slots_path, "compete_slots")
+        problems += [f"{where}/compete_slots.csv: {p}" for p in check_table(slots, "compete_slots")]
+        if key in counted and pd.notna(counted[key]) and int(counted[key]) != len(slots):
+            problems.append(f"{where}/compete_slots.csv: {len(slots)} rows, compete.csv says "
+                            f"joint_slots = {int(counted[key])}")
+        names = operators - {"all"}
+        if "all" not in operators:
+            problems.append(f"compete.csv: run {where} has no row 'all'")
+        strangers = sorted(_operator_columns(slots.columns) - names)
+        if strangers:
+            problems.append(f"{where}/compete_slots.csv: columns of operators {strangers} that "
+                            "compete.csv does not list for this run")
+        found = {p.name for p in run.iterdir() if p.is_dir()}
+        for op in sorted(names - found):
+            problems.append(f"{where}/{op}: operator folder missing")
+        for op in sorted(names & found):
+            if not (run / op / "summary.json").is_file():
+                problems.append(f"{where}/{op}/summary.json: missing")
+        for op in sorted(found - names):
+            problems.append(f"{where}/{op}: a folder of an operator compete.csv does not list")
+        if found:
+            try:
+                problems += [f"{where}/{p}" for p in validate_run(run)]
+            except FileNotFoundError as error:
+                problems.append(f"{where}: {error}")
+    for path in sorted(root.rglob("*")):
+        if not path.is_file():
+            continue
+        parts = path.relative_to(root).parts
+        run_key = parts[:3]
+        known = (
+            (len(parts) == 1 and parts[0] in ("compete.csv", COMPETE_MARKER))
+            or (len(parts) == 4 and run_key in runs and parts[3] == "compete_slots.csv")
+            or (len(parts) == 5 and run_key in runs and parts[4] in _CASE_FILES)
+            or (len(parts) == 6 and run_key in runs and parts[4] == "plots"
+                and path.suffix == ".png"))
+        if not known:
+            problems.append(f"{'/'.join(parts)}: a file no schema documents (or of a run "
+                            "compete.csv does not list)")
+    return problems
+
+
 def _scenario_problems(case: Path, summary: Mapping[str, Any]) -> list[str]:
     """``scenario.toml`` must load and be the scenario recorded in ``summary.json``."""
     from gnep.exceptions import InvalidInputError
@@ -399,7 +554,7 @@ def schema_markdown(name: str) -> str:
 
     Parameters
     ----------
-    name : {"summary", "series", "slots", "rides", "comparison"}
+    name : {"summary", "series", "slots", "rides", "comparison", "compete", "compete_slots"}
         The schema.
 
     Returns
@@ -421,9 +576,8 @@ def schema_markdown(name: str) -> str:
                 "|---|---|---|---|---|---|"]
         fields = [*schema["fields"], *schema.get("field_patterns", ())]
         for field in fields:
-            label = field.get("name") or field["pattern"]
-            label = label if "name" in field else (
-                label.strip("^$").replace("([1-9])", "N"))
+            label = field.get("name") or field.get("label") or (
+                field["pattern"].strip("^$").replace("([1-9])", "N"))
             rows.append(f"| `{_cell(label)}` | {field['type']} | {_cell(field.get('unit', ''))} "
                         f"| {_cell(_range(field))} | {'yes' if field.get('nullable') else ''} "
                         f"| {_cell(field['description'])} |")

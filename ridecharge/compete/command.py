@@ -20,7 +20,9 @@ folders (``ridecharge.outputs``).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -28,8 +30,10 @@ from typing import Any
 import pandas as pd
 
 from ridecharge.compete.scenario import CompeteScenario, OperatorParams
+from ridecharge.outputs import COMPETE_MARKER
 
-__all__ = ["QUESTION_CONFIGS", "add_compete_arguments", "compete_command", "question_scenarios"]
+__all__ = ["QUESTION_CONFIGS", "add_compete_arguments", "chargers_label", "compete_command",
+           "question_scenarios", "write_csv_atomic", "write_text_atomic"]
 
 #: The docs page's configurations: name -> (fleet sizes, shares).
 QUESTION_CONFIGS: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
@@ -41,7 +45,77 @@ QUESTION_CONFIGS: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
 #: The schemes dispatched.
 SCHEMES: tuple[str, ...] = ("gauss-seidel", "jacobi")
 
-_MARKER = ".ridecharge-compete"
+_MARKER = COMPETE_MARKER
+
+
+def chargers_label(chargers: str | tuple[int, ...]) -> str:
+    """The ``chargers`` cell of ``compete.csv``: a preset word or the counts, space separated.
+
+    Parameters
+    ----------
+    chargers : str or tuple of int
+        :attr:`CompeteScenario.chargers` (``"stations"``, ``"unlimited"`` or
+        one count per station [chargers]).
+
+    Returns
+    -------
+    str
+        ``"stations"``, ``"unlimited"`` or e.g. ``"12 19 6 2"`` (never quoted).
+    """
+    if isinstance(chargers, str):
+        return chargers
+    return " ".join(str(int(c)) for c in chargers)
+
+
+def write_csv_atomic(path: Path, frame: pd.DataFrame) -> Path:
+    """Write ``frame`` as CSV (no index) atomically (:func:`write_text_atomic`).
+
+    Parameters
+    ----------
+    path : Path
+        Target file; its folder must exist.
+    frame : DataFrame
+        The table (full float precision; missing values as empty cells).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    return write_text_atomic(path, frame.to_csv(index=False))
+
+
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` via a temporary file in its folder and ``os.replace``.
+
+    A reader sees the old file or the whole new one, never a partial file.
+
+    Parameters
+    ----------
+    path : Path
+        Target file; its folder must exist.
+    text : str
+        The content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        If the folder is not writable (the temporary file is removed).
+    """
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+        os.replace(name, path)
+    except BaseException:
+        Path(name).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def question_scenarios(seed: int, start_minute: int, end_minute: int,
@@ -127,9 +201,15 @@ def _runs(args: argparse.Namespace, start: int, end: int) -> list[tuple[str, int
     return out
 
 
+_COUNTS = ("joint_slots", "certified_slots", "verdict_equilibrium", "variational_yes",
+           "variational_no", "prices_unequal", "schemes_disagree", "jacobi_conflicts",
+           "fallbacks", "cycles")
+
+
 def _slot_counts(slots: pd.DataFrame) -> dict[str, Any]:
+    """The run's joint-slot counts of ``compete.csv`` (all 0 for a day without a slot)."""
     if not len(slots):
-        return {}
+        return dict.fromkeys(_COUNTS, 0)
     contested = slots[slots["n_operators"] > 1]
     return {
         "joint_slots": len(slots),
@@ -161,10 +241,12 @@ def compete_command(args: argparse.Namespace) -> int:
     outdir.parent.mkdir(parents=True, exist_ok=True)
     tmp = outdir.with_name(f".{outdir.name}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
+    # a crash between the two renames of cli._move_into_place leaves this behind
+    shutil.rmtree(outdir.with_name(f".{outdir.name}.old"), ignore_errors=True)
     tmp.mkdir()
     rows = []
     try:
-        (tmp / _MARKER).write_text("written by ridecharge compete\n", encoding="utf-8")
+        write_text_atomic(tmp / _MARKER, "written by ridecharge compete\n")
         for name, seed, cs in runs:
             for method in args.methods:
                 label = f"{name} {method} seed {seed}"
@@ -174,7 +256,7 @@ def compete_command(args: argparse.Namespace) -> int:
                 elapsed = time.perf_counter() - t0
                 folder = tmp / name / method / f"seed{seed}"
                 folder.mkdir(parents=True, exist_ok=True)
-                day.slots.to_csv(folder / "compete_slots.csv", index=False)
+                write_csv_atomic(folder / "compete_slots.csv", day.slots)
                 inputs = cli._Inputs(None, {"source": "built-in synthetic day"}, None,
                                      {"source": f"preset {cs.base.weather}"})
                 for op, res in zip(cs.names, day.results, strict=True):
@@ -184,13 +266,12 @@ def compete_command(args: argparse.Namespace) -> int:
                     rows.append({"config": name, "method": method, "seed": seed,
                                  "order": " ".join(cs.names[k] for k in (
                                      _order(cs, args.order) or range(len(cs.names)))),
-                                 "chargers": cs.chargers if isinstance(cs.chargers, str)
-                                 else " ".join(map(str, cs.chargers)), **r, **counts,
+                                 "chargers": chargers_label(cs.chargers), **r, **counts,
                                  "runtime_seconds": round(elapsed, 2)})
                 if not args.quiet:
                     print(f"{label}: {elapsed:.1f} s", file=sys.stderr)
         table = pd.DataFrame(rows)
-        table.to_csv(tmp / "compete.csv", index=False)
+        write_csv_atomic(tmp / "compete.csv", table)
         cli._move_into_place(tmp, outdir)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

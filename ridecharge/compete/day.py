@@ -149,7 +149,7 @@ def slot_row(minute: int, res: CompeteSlotResult, names: Sequence[str],
     }
     for j, lab in enumerate(labels):
         row[f"free_{lab}"] = res.free_chargers[j]
-        row[f"used_{lab}"] = res.capacity_used[j]
+        row[f"used_{lab}"] = int(res.capacity_used[j])
         row[f"ve_price_{lab}"] = res.ve_prices[j] if res.ve_prices.size else np.nan
     for name in names:
         k = res.names.index(name) if name in res.names else None

@@ -404,7 +404,7 @@ def read_table(path: str | Path, name: str) -> pd.DataFrame:
     """
     schema = column_schema(name)
     text = {f["name"]: str for f in schema["fields"] if f["type"] == "string"}
-    return pd.read_csv(path, dtype=text)  # type: ignore[arg-type]
+    return pd.read_csv(path, dtype=text)
 
 
 def _operator_columns(columns: Any) -> set[str]:
@@ -458,13 +458,13 @@ def validate_compete_run(folder: str | Path) -> list[str]:
     problems += [f"compete.csv: {p}" for p in check_table(table, "compete")]
     keys = ("config", "method", "seed")
     runs: dict[tuple[str, str, str], set[str]] = {}
-    if set(keys) | {"operator", "joint_slots"} <= set(table.columns):
-        for (config, method, seed), rows in table.groupby(list(keys), sort=False):
-            runs[(str(config), str(method), f"seed{seed}")] = set(map(str, rows["operator"]))
     counted: dict[tuple[str, str, str], Any] = {}
-    if "joint_slots" in table.columns and runs:
-        counted = {(str(c), str(m), f"seed{s}"): n for (c, m, s), n in
-                   table.groupby(list(keys), sort=False)["joint_slots"].first().items()}
+    if set(keys) | {"operator", "joint_slots"} <= set(table.columns):
+        for group, rows in table.groupby(list(keys), sort=False):
+            config, method, seed = group
+            key = (str(config), str(method), f"seed{seed}")
+            runs[key] = set(map(str, rows["operator"]))
+            counted[key] = rows["joint_slots"].iloc[0]
     for key, operators in runs.items():
         where = "/".join(key)
         run = root.joinpath(*key)

@@ -190,3 +190,12 @@ def test_an_edited_scenario_file_is_reported(copy: Path) -> None:
     path = copy / "case1" / "scenario.toml"
     path.write_text(path.read_text().replace("seed = 0", "seed = 7", 1))
     assert validate_run(copy) == ["case1/scenario.toml: differs from summary.json's scenario"]
+
+
+def test_the_output_files_page_renders_every_schema() -> None:
+    page = (Path(__file__).resolve().parents[2] / "docs" / "outputs.md").read_text(encoding="utf-8")
+    for name in SCHEMAS:
+        assert f"<!-- schema: {name} -->" in page, name
+    for name in ("compete", "compete_slots"):
+        assert column_schema(name)["name"] == name
+        assert SCHEMAS[name] == f"{name}.columns.json"

@@ -217,3 +217,12 @@ def test_a_day_without_joint_slots_counts_zero() -> None:
     documented = [f["name"] for f in column_schema("compete")["fields"]]
     start, stop = documented.index("joint_slots"), documented.index("cycles") + 1
     assert counts == dict.fromkeys(documented[start:stop], 0)
+
+
+def test_columns_of_an_unknown_operator_are_reported(compete_copy: Path) -> None:
+    path = compete_copy / "two-50" / "jacobi" / "seed0" / "compete_slots.csv"
+    slots = pd.read_csv(path).rename(columns={"used_A_3": "used_Z_3"})
+    slots.to_csv(path, index=False)
+    assert validate_compete_run(compete_copy) == [
+        "two-50/jacobi/seed0/compete_slots.csv: columns of operators ['Z'] that compete.csv "
+        "does not list for this run"]

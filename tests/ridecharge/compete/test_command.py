@@ -226,3 +226,16 @@ def test_columns_of_an_unknown_operator_are_reported(compete_copy: Path) -> None
     assert validate_compete_run(compete_copy) == [
         "two-50/jacobi/seed0/compete_slots.csv: columns of operators ['Z'] that compete.csv "
         "does not list for this run"]
+
+
+def test_verdict_enums_are_gnep_s() -> None:
+    import importlib
+
+    verify = importlib.import_module("gnep.verify")  # the module, not the function gnep.verify
+    prices = importlib.import_module("gnep.prices")
+    fields = {f["name"]: f for f in column_schema("compete_slots")["fields"]}
+    for name in ("verdict", "verdict_operators"):
+        assert tuple(fields[name]["enum"]) == verify.VERDICTS
+    for name in ("variational", "variational_operators"):
+        assert tuple(fields[name]["enum"]) == verify.VARIATIONAL
+    assert tuple(fields["prices_equal_verify"]["enum"]) == prices.EQUAL_PRICES

@@ -36,6 +36,8 @@ def test_compete_command_writes_the_runs(tmp_path: Path, capsys: pytest.CaptureF
             assert check_table(frame, name) == []
         assert (folder / op / "summary.json").exists()
     assert "qos_percent" in capsys.readouterr().out
+    pytest.importorskip("jsonschema")
+    assert validate_compete_run(out) == []  # one operator (one-100) and two, fast certificate
 
 
 def test_compete_command_bad_scenario(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -340,8 +340,7 @@ def validate_run(folder: str | Path) -> list[str]:
     validator = jsonschema.Draft202012Validator(summary_schema(),
                                                 format_checker=jsonschema.FormatChecker())
     problems: list[str] = []
-    covered = {"summary.json", "series.csv", "series.parquet", "slots.csv", "rides.csv",
-               "scenario.toml"}
+    covered = set(_CASE_FILES)
     for case in cases:
         summary = json.loads((case / "summary.json").read_text(encoding="utf-8"))
         for error in sorted(validator.iter_errors(summary), key=lambda e: list(e.path)):

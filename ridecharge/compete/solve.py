@@ -143,7 +143,7 @@ class CompeteSlotResult:
     prices_equal_verify : str or None
         ``shared_prices=True``: :func:`gnep.verify`'s answer on the
         sub-game whether prices common to all operators fit ("yes", "no",
-        "inconclusive"; :mod:`gnep.prices`), None otherwise.
+        "inconclusive", "not applicable"; :mod:`gnep.prices`), None otherwise.
     price_lower, price_upper : ndarray, shape (K, S)
         ``shared_prices=True``: the range of each operator's multiplier of
         each station row over all multipliers that fit [cost units per

@@ -140,6 +140,8 @@ class CompeteSlotResult:
     big_m : float
         :attr:`CompeteInstance.big_m`.
     message : str
+        The dispatched scheme, its status and sweeps, and the fallback when
+        Jacobi conflicted over chargers (one line, for logs).
     prices_equal_verify : str or None
         ``shared_prices=True``: :func:`gnep.verify`'s answer on the
         sub-game whether prices common to all operators fit ("yes", "no",

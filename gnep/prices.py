@@ -689,14 +689,20 @@ def _common_prices_fit(
 ) -> tuple[str, str] | None:
     """Whether one price per coupled row fits every player's stationarity within ``tol`` (LP).
 
-    Unknowns: the common raw price of each coupled row active for every player in it
-    (a row slack for one of them has price 0 for all), and each player's other
-    columns; constraints ``|M_i x_i + g_hat_i| <= tol`` per player. Feasible: "yes";
-    infeasible: "no"; a solver failure: None.
+    Unknowns: the common price of each coupled row active for every player in it
+    (a row slack for one of them has price 0 for all), in units of the row's price
+    scale ``sigma_j = min_i unit_ij`` (dimensionless, so the coefficients
+    ``M[:, c] sigma_j / unit_ij`` are at most 1 whatever the costs' common scale:
+    raw prices made them ``1 / unit_ij``, which HiGHS drops below 1e-9 and rejects
+    above 1e15), and each player's other columns; constraints ``|M_i x_i + g_hat_i|
+    <= tol`` per player. Feasible, and the solution's residuals recomputed here
+    within ``tol`` (up to HiGHS's feasibility tolerance): "yes"; infeasible: "no";
+    a solver failure or a solution that does not check: None.
     """
     common = [j for j in np.flatnonzero(coupled)
               if all(p.active[j] for p in players if math.isfinite(p.unit[j]))]
     index = {j: t for t, j in enumerate(common)}
+    sigma = {j: min(p.unit[j] for p in players if math.isfinite(p.unit[j])) for j in common}
     n_var = len(common)
     owners: list[tuple[int, list[int], list[int]]] = []
     bounds: list[tuple[float | None, float | None]] = [
@@ -725,8 +731,8 @@ def _common_prices_fit(
         rows = np.zeros((sys_.M.shape[0], n_var))
         for c, j in enumerate(sys_.cols):
             if j in index:
-                # relative price = raw / unit_ij
-                rows[:, index[j]] = sys_.M[:, c] / players[i].unit[j]
+                # relative price = raw / unit_ij = u_j sigma_j / unit_ij
+                rows[:, index[j]] = sys_.M[:, c] * (sigma[j] / players[i].unit[j])
         for c, v in zip(own_cols, var_ids, strict=True):
             rows[:, v] = sys_.M[:, c]
         blocks_ub += [rows, -rows]
@@ -740,6 +746,15 @@ def _common_prices_fit(
                                  b_ub=np.concatenate(rhs_ub), bounds=bounds, method="highs",
                                  options=_HIGHS)
     unique = all(p.unique for p in players if p.status == "estimated")
+    if res.status == 0:
+        # HiGHS's answer is checked in numpy: its feasibility tolerance is absolute, and a
+        # price column of entries far below 1 (players' price units far apart) may be
+        # dropped from its model.
+        x = np.asarray(res.x, dtype=float)
+        g_all = np.concatenate(rhs_ub[1::2]) - tol  # the g_hat of each player, stacked
+        worst = float(np.max(np.abs(np.vstack(blocks_ub[::2]) @ x + g_all)))
+        if worst > tol + 10.0 * _HIGHS["primal_feasibility_tolerance"]:
+            return None
     if res.status == 0:
         return "yes", (
             ("the players' prices agree" if unique else "the multipliers are not unique, but")

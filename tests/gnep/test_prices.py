@@ -494,3 +494,28 @@ def test_a_pinned_coordinate_absorbs_any_price():
     assert not q1.unique and q1.lower[0] == pytest.approx(0.0, abs=1e-7) and q1.upper[0] == np.inf
     assert q2.prices[0] == pytest.approx(0.6, abs=1e-12)
     assert r.prices.equal == "yes" and r.variational == "yes"
+
+
+@pytest.mark.parametrize("s", [1e-300, 1e-16, 1.0, 1e9, 1e12, 1e300])
+@pytest.mark.parametrize("rows", ["duplicate", "equality as two rows"])
+def test_common_price_program_under_a_common_cost_scale(rows, s):
+    # R1 through the linear program itself (non-unique multipliers, so the shortcut for
+    # unique prices does not apply): x1 + x2 <= 1 written twice, or x1 + x2 = 1 written as
+    # two opposite rows; f_i = s (x_i - 1)^2. By hand at (1/2, 1/2) each player needs a
+    # total price s on the budget: common prices exist (the VE). At (0.3, 0.7) the totals
+    # are 1.4 s and 0.6 s: none. A common cost scale changes neither answer.
+    A = [[1.0], [1.0]] if rows == "duplicate" else [[1.0], [-1.0]]
+    b0 = [1.0, 1.0] if rows == "duplicate" else [1.0, -1.0]
+    sign = np.array([1.0, 1.0 if rows == "duplicate" else -1.0])
+    players = [Player(f"p{i}", 1, lambda z, i=i: s * (z[i] - 1.0) ** 2,
+                      Polyhedron(A, lambda z, i=i: np.array(b0) - sign * z[1 - i], lower=0.0,
+                                 upper=1.0, dim=1),
+                      grad=lambda z, i=i: np.array([2.0 * s * (z[i] - 1.0)]), convex=True)
+               for i in range(2)]
+    X = Polyhedron(np.array(A) * [[1.0, 1.0]], b0, lower=[0.0, 0.0], upper=[1.0, 1.0])
+    g = Game(players, shared_constraint=X)
+    r = verify(g, [0.5, 0.5])
+    assert not any(p.unique for p in r.prices.players)
+    assert (r.verdict, r.variational, r.prices.equal) == ("equilibrium", "yes", "yes")
+    r = verify(g, [0.3, 0.7])
+    assert (r.verdict, r.variational, r.prices.equal) == ("equilibrium", "no", "no")

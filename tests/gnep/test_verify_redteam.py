@@ -65,10 +65,6 @@ def prices(r):
 
 
 # R1 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R1: the common-price LP has raw prices as "
-                   "unknowns with coefficients 1/unit_ij; HiGHS drops matrix entries <= 1e-9 "
-                   "(and mishandles those >= 1e15), so with both players' costs x1e9 (or "
-                   "x1e-16) the LP is 'infeasible' at the VE")
 @pytest.mark.parametrize("s", [1e-300, 1e-20, 1e9, 1e12, 1e300])
 def test_r1_common_cost_scale_keeps_equal_prices_equal(s):
     # By hand: f_i = s (x_i - 1)^2, x1 + x2 <= 1. At (1/2, 1/2) both prices are

@@ -620,21 +620,55 @@ def convex_gain_bound(
 
 
 def global_search(
-    game: Game, k: int, z: np.ndarray, rng: np.random.Generator, starts: int = 8
+    game: Game, k: int, z: np.ndarray, rng: np.random.Generator, starts: int = 8,
+    width: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float] | None:
-    """Seeded multistart for a better response of a local-only player on a bounded box.
+    """Seeded multistart for a better response on a bounded box or polyhedron.
 
-    A grid of the box (``9`` points per coordinate, at most ``SEARCH_MAX_SIZE``
-    coordinates) and ``starts`` random points are evaluated; L-BFGS-B is run
-    from the best ``starts`` of them. Returns the best point found and its
-    cost, or None when the set is not a bounded box (or the block is large).
-    Only evidence *against* an equilibrium can come from it.
+    Box: a grid of the box (``9`` points per coordinate, at most
+    ``SEARCH_MAX_SIZE`` coordinates) and ``starts`` random points are
+    evaluated; L-BFGS-B is run from the best ``starts`` of them. Polyhedron:
+    the same over its implied box at ``z``, keeping the points inside the set,
+    with a hit-and-run walk over the set and SLSQP under its rows
+    (:func:`gnep.search.polyhedron_search`). Returns the best point found and
+    its cost, or None when no search runs: a set that is neither, a block
+    larger than ``SEARCH_MAX_SIZE``, an empty set at ``z``, or an unbounded set
+    without ``width``. With ``width`` (the player's coordinate widths [units of
+    each variable]) an unbounded side is searched up to ``width`` from ``z``:
+    a search near ``z``, where a finite-difference gradient can mislead, and
+    still only evidence against. Only evidence *against* an equilibrium can
+    come from it.
     """
     p = game.players[k]
     fset = p.feasible_set
-    if not isinstance(fset, Box) or not fset.bounded or p.size > SEARCH_MAX_SIZE:
+    if p.size > SEARCH_MAX_SIZE or not isinstance(fset, Box | Polyhedron):
         return None
-    lo, up = np.asarray(fset.lower), np.asarray(fset.upper)
+    zi = z[game.slices[k]]
+
+    def finite(lo1: np.ndarray, up1: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        if width is not None:
+            lo1 = np.where(np.isfinite(lo1), lo1, zi - width)
+            up1 = np.where(np.isfinite(up1), up1, zi + width)
+        if not (np.all(np.isfinite(lo1)) and np.all(np.isfinite(up1))):
+            return None
+        return lo1, up1
+
+    if isinstance(fset, Polyhedron):
+        from gnep.search import polyhedron_search  # it builds on this module: import late
+
+        at = z if fset.parametric else None
+        if fset.dim == 1 and fset.data(at)["A_eq"].shape[0] == 0:
+            iv = interval(fset, at)
+            if iv is None:
+                return None
+            box = finite(np.array([iv[0]]), np.array([iv[1]]))
+        else:
+            box = finite(*implied_bounds(fset, z, p.size))
+        return None if box is None else polyhedron_search(game, k, z, rng, starts, *box)
+    box = finite(np.asarray(fset.lower, float), np.asarray(fset.upper, float))
+    if box is None:
+        return None
+    lo, up = box
     axes = [np.linspace(lo[j], up[j], 9) for j in range(p.size)]
     grid = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
     cand = np.vstack([grid, rng.uniform(lo, up, size=(starts, p.size))])

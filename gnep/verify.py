@@ -73,6 +73,7 @@ import numpy as np
 
 from gnep.certify import (
     FACE_POINTS_MAX_SIZE,
+    SEARCH_MAX_SIZE,
     PlayerScales,
     certificate_kind,
     convex_gain_bound,
@@ -401,6 +402,7 @@ class _Line:
     residual: float = float("nan")
     merit: float = float("nan")
     searched: bool = False
+    unchallenged: str = ""
     unbounded: bool = False
     br_ok: bool = False
     br_status: str = ""
@@ -619,10 +621,17 @@ def _certify(
     if falsify:
         # Seeded by the player's name, not its position: reordering players changes nothing.
         rng = np.random.default_rng([seed, zlib.crc32(player.name.encode())])
-        found = global_search(game, k, z, rng)
+        found = global_search(game, k, z, rng, width=line.scales.width)
         line.searched = found is not None
         if found is not None:
             _improve(line, cost_z, found[0], found[1])
+        elif line.convex and player.grad is None or (
+                not line.convex and line.kind != "local only" and player.convex is False):
+            # Nothing challenged the certificate: a bound from finite differences (F4, R9)
+            # or the closed form of a cost the user declared nonconvex (F9, R10) proves
+            # nothing by itself. (A closed form with convex=None stays the user's claim.)
+            line.unchallenged = ("a finite-difference gradient" if line.convex
+                                 else "the closed form of a cost declared nonconvex")
 
 
 def _convexity_broken(
@@ -700,6 +709,11 @@ def _decide(
             unproven.append(
                 f"{names[k]}: local best response only ({line.basis}; {searched})"
             )
+        elif line.unchallenged:
+            unproven.append(
+                f"{names[k]}: its certificate rests on {line.unchallenged}, and no seeded "
+                f"global search can run on its set ({line.basis}; the search covers boxes and "
+                f"polyhedra of at most {SEARCH_MAX_SIZE} coordinates)")
         elif not _player_certified(line):
             why = "no gain bound within eps" if line.convex else "no checked global best response"
             if not line.br_ok:
@@ -718,7 +732,7 @@ def _witness_text(witness: np.ndarray | None) -> str:
 
 
 def _player_certified(line: _Line) -> bool:
-    if line.kind == "local only":
+    if line.kind == "local only" or line.unchallenged:
         return False
     if math.isfinite(line.bound):
         return line.bound <= line.eps

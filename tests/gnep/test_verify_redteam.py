@@ -284,15 +284,9 @@ def test_r8_offset_budget_ve_is_certified_whatever_the_origin(c, w):
 
 
 # R9 -------------------------------------------------------------------------------------
-_R9 = pytest.mark.xfail(strict=True, reason="redteam R9: F4's fix (a seeded global search "
-                        "challenging finite-difference certificates) runs on Box sets only; the "
-                        "same interval as a Polyhedron is certified with a gain 2-200x eps")
-
-
 @pytest.mark.parametrize("tol", [1e-6, 1e-8])
 @pytest.mark.parametrize("kind", ["smooth", "kink"])
-@pytest.mark.parametrize("form", ["box", pytest.param("polyhedron", marks=_R9),
-                                  pytest.param("polyhedron+row", marks=_R9)])
+@pytest.mark.parametrize("form", ["box", "polyhedron", "polyhedron+row"])
 def test_r9_fd_gradient_fooled_on_a_polyhedron_no_false_certificate(form, kind, tol):
     from gnep.game import FD_STEP
 
@@ -320,14 +314,8 @@ def test_r9_fd_gradient_fooled_on_a_polyhedron_no_false_certificate(form, kind, 
 
 
 # R10 ------------------------------------------------------------------------------------
-_R10 = pytest.mark.xfail(strict=True, reason="redteam R10: F9's fix (a global search challenging "
-                         "a closed form of a cost not declared convex) runs on Box sets only: "
-                         "on a Polyhedron the wrong closed form is certified, gain 0.36")
-
-
 @pytest.mark.parametrize("convex", [False, None])
-@pytest.mark.parametrize("form", ["box", pytest.param("polyhedron", marks=_R10),
-                                  pytest.param("parametric", marks=_R10)])
+@pytest.mark.parametrize("form", ["box", "polyhedron", "parametric"])
 def test_r10_wrong_closed_form_on_a_polyhedron_not_certified(form, convex):
     # F9's game. f1 = -(x1 - 0.2)^2 + x1 x2 is concave in x1; the "closed form" returns the
     # current x1. By hand at (0.4, 0.4): f1'(0.4) = -0.4 + 0.4 = 0 (a stationary point, the

@@ -625,7 +625,7 @@ def _certify(
         line.searched = found is not None
         if found is not None:
             _improve(line, cost_z, found[0], found[1])
-        elif line.convex and player.grad is None or (
+        elif (line.convex and player.grad is None) or (
                 not line.convex and line.kind != "local only" and player.convex is False):
             # Nothing challenged the certificate: a bound from finite differences (F4, R9)
             # or the closed form of a cost the user declared nonconvex (F9, R10) proves

@@ -394,7 +394,8 @@ def player_scales(
                     v = zi.copy()
                     v[j] = bound
                     points.append(v)
-    values_list = []
+    values_list, inside = [], []
+    rows = isinstance(p.feasible_set, Polyhedron) and _has_rows(p.feasible_set, z)
     for v in points:
         try:
             values_list.append(game.cost(k, game.with_block(z, k, v)))
@@ -405,12 +406,46 @@ def player_scales(
             if relative_violation(game, k, v, z, width) > 0.0:
                 continue
             raise
+        inside.append(not rows or v is zi or relative_violation(game, k, v, z, width) <= 0.0)
     values = np.array(values_list)
     first_order = float(np.sum(np.abs(gradient) * width))
     spread = float(np.max(values) - np.min(values))
     resolution = 16.0 * _EPS * float(np.max(np.abs(values)))
-    return PlayerScales(width=width, cost_range=max(spread, first_order), resolution=resolution,
-                        lower=lo, upper=up)
+    delta = max(spread, first_order)
+    if rows:
+        delta = _range_within_rows(game, k, z, np.asarray(gradient, dtype=float), width,
+                                   values[np.array(inside)], first_order, delta,
+                                   bool(np.all(move)) and p.feasible_set.bounded is not False
+                                   and bool(np.all(np.isfinite(lo) & np.isfinite(up))))
+    return PlayerScales(width=width, cost_range=delta, resolution=resolution, lower=lo, upper=up)
+
+
+def _range_within_rows(
+    game: Game, k: int, z: np.ndarray, g: np.ndarray, width: np.ndarray, inside: np.ndarray,
+    first_order: float, box_delta: float, lp: bool,
+) -> float:
+    """``Delta_i`` of a set cut by rows: the sample points inside it and its own first order.
+
+    The sample points outside the rows (corners of the implied box) have no say in the
+    cost's range over the set (R7: corners across a thin strip, where the cost is 1e8
+    times its range over the strip, made eps 100); nor has the box in the first-order
+    term, ``max - min`` of ``g^T v`` over the set (two LPs, each bound valid whatever the
+    solver's accuracy). A set with no size of its own at ``z`` (a coordinate pinned by
+    its rows, the slice a point) keeps the box's range, as its widths keep the declared
+    bounds (:func:`implied_bounds`).
+    """
+    if lp:
+        low_g, high_g = linear_minimum(game, k, g, z, width), -linear_minimum(game, k, -g, z, width)
+        if np.isfinite(low_g) and np.isfinite(high_g):
+            first_order = min(first_order, max(high_g - low_g, 0.0))
+    spread = float(np.max(inside) - np.min(inside)) if inside.size else 0.0
+    delta = max(spread, first_order)
+    return delta if delta > round_off(box_delta) else box_delta
+
+
+def _has_rows(fset: Polyhedron, z: np.ndarray) -> bool:
+    d = fset.data(z if fset.parametric else None)
+    return bool(d["A"].shape[0] or d["A_eq"].shape[0])
 
 
 def relative_violation(game: Game, k: int, v: np.ndarray, z: np.ndarray, width: np.ndarray) -> float:

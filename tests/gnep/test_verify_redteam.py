@@ -221,9 +221,6 @@ def _strip_player(K=1e8, d=1e-5):
                   convex=True)
 
 
-@pytest.mark.xfail(strict=True, reason="redteam R7: the cost range is sampled at box corners "
-                   "outside the set's rows ((1, 0), (0, 1): cost 1e8), so eps = 100 while the "
-                   "cost varies by ~1 over the set: a 100 % gain is certified")
 def test_r7_cost_range_not_inflated_by_box_corners_outside_the_set():
     # By hand: on the strip (x1 - x2)^2 <= d^2, so f <= 1 + K d^2 = 1.01 there, and f >= 0
     # with f(1/2, 1/2) = 0. At (0, 0) f = 1: the player gains 1, 99 % of its cost's variation
@@ -233,9 +230,6 @@ def test_r7_cost_range_not_inflated_by_box_corners_outside_the_set():
     assert r.verdict == "not an equilibrium"
 
 
-@pytest.mark.xfail(strict=True, reason="redteam R7: the first-order term sum |g_k| w_k of the "
-                   "cost range uses the box widths too: a linear cost K (x1 - x2) across a strip "
-                   "of width d = 1/K gives Delta = 2e8, eps = 200, and a gain of 2 is certified")
 def test_r7_first_order_cost_range_not_inflated_across_a_thin_set():
     # f = K (x1 - x2) + (x1 + x2 - 1)^2 on |x1 - x2| <= d, K d = 1. By hand: over the set
     # K (x1 - x2) is in [-1, 1] and the square in [0, 1], so f varies by at most 3; f(0, 0) = 1

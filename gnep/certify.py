@@ -194,7 +194,10 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
     b = np.concatenate([np.asarray(r, dtype=float) for r, m in zip(rhss, mats, strict=True)
                         if m.shape[0]])
     # Per coordinate, the round-off a propagated bound carries: a set narrower than it is
-    # a coordinate pinned by its rows, not a set of that size.
+    # a coordinate pinned by its rows, not a set of that size. A parametric b(z) carries
+    # the round-off of the others' variables it is computed from (R3: 1 - 0.7 - 0.3 =
+    # 5.6e-17 made a slice [0, 5.6e-17] where 1 - (0.7 + 0.3) makes the point {0}).
+    others = parametric_magnitude(fset, z)
     noise = np.zeros(size)
     for _ in range(PROPAGATION_PASSES):
         with np.errstate(invalid="ignore", over="ignore"):
@@ -205,7 +208,7 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
         magnitude = np.where(infinite, 0.0, np.abs(low_terms)).sum(axis=1, keepdims=True)
         others_inf = n_inf - infinite
         rest = finite_sum - np.where(infinite, 0.0, low_terms)
-        slack = round_off(magnitude + np.abs(b)[:, None])
+        slack = round_off(magnitude + np.abs(b)[:, None] + others)
         with np.errstate(divide="ignore", invalid="ignore"):
             limit = (b[:, None] - rest + slack) / A
         usable = (A != 0) & (others_inf == 0) & np.isfinite(limit)

@@ -121,10 +121,7 @@ def _budget3(grouped):
 
 @pytest.mark.parametrize("grouped", [
     True,
-    pytest.param(False, marks=pytest.mark.xfail(
-        strict=True, reason="redteam R3: 1 - 0.7 - 0.3 = 5.6e-17 makes p3's pinned slice "
-        "[0, 5.6e-17] a set of that width; eps becomes 2e-22 and a round-off gain of 2e-16 "
-        "is reported as 'not an equilibrium'")),
+    False,
 ])
 def test_r3_gne_with_a_player_pinned_by_an_active_row(grouped):
     # By hand: 0.7 + 0.3 == 1.0 exactly in floating point, so at (0.7, 0.3, 0) the budget is

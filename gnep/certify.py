@@ -194,10 +194,7 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
     b = np.concatenate([np.asarray(r, dtype=float) for r, m in zip(rhss, mats, strict=True)
                         if m.shape[0]])
     # Per coordinate, the round-off a propagated bound carries: a set narrower than it is
-    # a coordinate pinned by its rows, not a set of that size. A parametric b(z) carries
-    # the round-off of the others' variables it is computed from (R3: 1 - 0.7 - 0.3 =
-    # 5.6e-17 made a slice [0, 5.6e-17] where 1 - (0.7 + 0.3) makes the point {0}).
-    others = parametric_magnitude(fset, z)
+    # a coordinate pinned by its rows, not a set of that size.
     noise = np.zeros(size)
     for _ in range(PROPAGATION_PASSES):
         with np.errstate(invalid="ignore", over="ignore"):
@@ -208,7 +205,7 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
         magnitude = np.where(infinite, 0.0, np.abs(low_terms)).sum(axis=1, keepdims=True)
         others_inf = n_inf - infinite
         rest = finite_sum - np.where(infinite, 0.0, low_terms)
-        slack = round_off(magnitude + np.abs(b)[:, None] + others)
+        slack = round_off(magnitude + np.abs(b)[:, None])
         with np.errstate(divide="ignore", invalid="ignore"):
             limit = (b[:, None] - rest + slack) / A
         usable = (A != 0) & (others_inf == 0) & np.isfinite(limit)
@@ -224,9 +221,16 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
     # A coordinate pinned by the rows at z (a binding coupling row of a GNEP leaves the
     # player no choice there) has no size of its own: its declared bounds stand.
     # Only a finite interval can be pinned (256 eps * inf read every half-line as pinned).
+    # A parametric b(z) also carries the round-off of the others' variables it is computed
+    # from, which the rows' data here do not show (R3: 1 - 0.7 - 0.3 = 5.6e-17 made a slice
+    # [0, 5.6e-17] where 1 - (0.7 + 0.3) makes the point {0}): an extent below the
+    # round-off of the declared width is no size either.
     with np.errstate(invalid="ignore"):
-        pinned = np.isfinite(up - lo) & (
-            (up - lo) <= np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up))))
+        floor = np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up)))
+        if fset.parametric:
+            declared = declared_up - declared_lo
+            floor = np.maximum(floor, np.where(np.isfinite(declared), round_off(declared), 0.0))
+        pinned = np.isfinite(up - lo) & ((up - lo) <= floor)
     return np.where(pinned, declared_lo, lo), np.where(pinned, declared_up, up)
 
 

@@ -37,7 +37,7 @@ from gnep.sets import Polyhedron
 if TYPE_CHECKING:
     from gnep.game import Game
 
-__all__ = ["HIT_AND_RUN_POINTS", "inside", "polyhedron_search"]
+__all__ = ["HIT_AND_RUN_POINTS", "inside", "is_feasible_deviation", "polyhedron_search"]
 
 #: Points of the hit-and-run walk over the set (per search).
 HIT_AND_RUN_POINTS: int = 64
@@ -67,6 +67,31 @@ def inside(
         floor = 64.0 * _EPS * (np.abs(V) @ np.abs(A_eq).T + np.abs(b_eq))
         ok &= np.all(np.abs(V @ A_eq.T - b_eq) <= floor, axis=1)
     return ok
+
+
+def is_feasible_deviation(game: Game, k: int, v: np.ndarray, z: np.ndarray) -> bool:
+    """Whether ``v`` lies in player ``k``'s set at ``z`` by the set's own data, as computed.
+
+    Evidence against an equilibrium must be a feasible deviation: a point outside the
+    set by a round-off allowance can gain by that allowance (R8: a face point at an
+    implied bound plus its 64-ulp slack refuted an exact equilibrium). Box and
+    :class:`~gnep.sets.Polyhedron`: :func:`inside`; other sets: their ``violation``
+    is 0.
+    """
+    fset = game.players[k].feasible_set
+    at = z if fset.parametric else None
+    vv = np.asarray(v, dtype=float)
+    if isinstance(fset, Polyhedron):
+        d = fset.data(at)
+        return bool(inside(vv, _dense(d["A"]), np.asarray(d["b"], float), _dense(d["A_eq"]),
+                           np.asarray(d["b_eq"], float), fset.lower, fset.upper)[0])
+    lower, upper = getattr(fset, "lower", None), getattr(fset, "upper", None)
+    if lower is not None and upper is not None:
+        return bool(np.all((vv >= lower) & (vv <= upper)))
+    try:
+        return float(fset.violation(vv, at)) <= 0.0
+    except GNEPError:
+        return False
 
 
 def _hit_and_run(

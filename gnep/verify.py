@@ -86,6 +86,7 @@ from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
 from gnep.prices import SharedPrices, estimate_prices
+from gnep.search import is_feasible_deviation
 from gnep.verify_vi import _block_residuals, _metric, _unit_project, _variational
 from gnep.vi import free_mask
 
@@ -662,7 +663,7 @@ def _convexity_broken(
             value = game.cost(k, game.with_block(z, k, v))
         except GNEPError:
             continue
-        if relative_violation(game, k, v, z, line.scales.width) == 0.0:
+        if is_feasible_deviation(game, k, v, z):
             _improve(line, cost_z, v, value)
         if value < cost_z + float(g @ (v - zi)) - slack:
             return [float(x) for x in np.round(v, 6)]

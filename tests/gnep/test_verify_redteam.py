@@ -259,11 +259,7 @@ def _offset_budget(c, w):
 
 @pytest.mark.parametrize(("c", "w"), [
     (0.0, 1.0), (0.0, 1e-2), (1e3, 1e-2), (1e6, 1.0),
-    pytest.param(1e6, 1e-2, marks=pytest.mark.xfail(strict=True, reason="redteam R8: a face "
-                 "point at the implied bound plus its 64-ulp slack (2.8e-8 outside the slice, "
-                 "2.8e-6 of its width) is taken as a feasible witness: false 'not'")),
-    pytest.param(1e8, 1.0, marks=pytest.mark.xfail(strict=True, reason="redteam R8: witness "
-                 "2.8e-6 outside the slice of width 0.5 accepted as feasible: false 'not'")),
+    (1e6, 1e-2), (1e8, 1.0),
 ])
 def test_r8_offset_budget_ve_is_certified_whatever_the_origin(c, w):
     # By hand: at (c + w/2, c + w/2) each slice is [c, c + w/2] and each target c + w lies

@@ -150,6 +150,7 @@ def _variational(
             why = "a Nash game (no coupling): every NE solves the VI; the notion concerns GNEPs"
         return "not applicable", None, why
     width = np.concatenate([line.scales.width for line in lines])
+    coupled = np.ones(game.n, dtype=bool)
     try:
         target = z - F / weights
         if isinstance(shared, Polyhedron):
@@ -173,7 +174,12 @@ def _variational(
     if verdict == "not an equilibrium":
         return "no", vi_residual, "z is not an equilibrium"
     kkt = ""
-    if vi_residual > rel and prices is not None and prices.equal == "yes" and _same_bounds(game):
+    # The prices speak for the coordinates in X's rows only, and only at a point of X (R4):
+    # the others project by a clip, exact, whose residual stands on its own.
+    outside = _shared_violation(shared, z, width) if isinstance(shared, Polyhedron) else 0.0
+    loose = float(np.max(np.abs(z - h)[~coupled] / width[~coupled], initial=0.0))
+    if (vi_residual > rel and prices is not None and prices.equal == "yes" and _same_bounds(game)
+            and outside <= rel and loose <= rel):
         # The KKT side of the same question, solved in each player's own scales: with
         # players' cost scales 1e8 apart the projection's metric is that ill-conditioned,
         # and its residual is the QP solver's, not the point's.
@@ -182,6 +188,8 @@ def _variational(
                "see prices)")
     if vi_residual > rel and not kkt:
         why = f"VI residual over the shared set {vi_residual:.3g} > {rel:g}"
+        if outside > rel:
+            why += f" (z violates the shared set by {outside:.3g} of its size)"
         if verdict == "equilibrium":
             why += ": a GNE but not a variational one"
         return "no", vi_residual, why
@@ -192,6 +200,25 @@ def _variational(
         "z satisfies the VI's fixed-point equation over X, but the equilibrium is not certified"
         + kkt,
     )
+
+
+def _shared_violation(shared: Polyhedron, z: np.ndarray, width: np.ndarray) -> float:
+    """Violation of ``z in X`` relative to X's size (bounds per width, rows per their variation).
+
+    The rows' residuals carry the round-off of ``A z`` and ``b`` (a precision floor,
+    as in :func:`gnep.certify.relative_violation`).
+    """
+    with np.errstate(invalid="ignore", over="ignore"):
+        parts = [0.0, float(np.max(np.maximum(shared.lower - z, z - shared.upper) / width))]
+    d = shared.data()
+    for mat, rhs, eq in ((d["A"], d["b"], False), (d["A_eq"], d["b_eq"], True)):
+        if mat.shape[0]:
+            r = mat @ z - rhs
+            r = np.abs(r) if eq else r
+            r = r - round_off(np.abs(mat) @ np.abs(z) + np.abs(rhs))
+            scale = np.abs(mat) @ width
+            parts.append(float(np.max(r / np.where(scale > 0.0, scale, 1.0))))
+    return max(parts)
 
 
 def _same_bounds(game: Game) -> bool:

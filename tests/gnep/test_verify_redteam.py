@@ -134,9 +134,6 @@ def test_r3_gne_with_a_player_pinned_by_an_active_row(grouped):
 
 
 # R4 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R4: the KKT override of 'variational' trusts "
-                   "prices that ignore players in no shared row, and never checks z in X: "
-                   "variational 'yes' at a point outside X")
 def test_r4_no_variational_yes_outside_the_shared_set():
     # p0, p1: (x - 1)^2 on the budget x0 + x1 <= 1 (VE (1/2, 1/2)); q: (x - 1.5)^2 on its own
     # Box(0, 2), in no row, while X bounds it by 1. z = (1/2, 1/2, 3/2) is a GNE of the
@@ -152,9 +149,6 @@ def test_r4_no_variational_yes_outside_the_shared_set():
     assert r.variational != "yes"
 
 
-@pytest.mark.xfail(strict=True, reason="redteam R4: with Box player sets that omit the shared "
-                   "row, z = (1, 1) violates X by 100 %; the violated row counts as 'active', "
-                   "prices 0 and 0 are 'equal', and the override says variational 'yes'")
 def test_r4_no_variational_yes_when_z_violates_a_shared_row():
     # f_i = (x_i - 1)^2 on Box(0, 1) each (the budget is not in the players' sets: a game
     # that does not follow the Game docstring, but Game accepts it). By hand (1, 1) is the
@@ -588,3 +582,19 @@ def test_slot_game_perturbed_points_no_false_certificate(seed):
                     # cvxpy's answer is within its own tolerance of optimal: 1e-7 slack
                     assert _true_gain(game, j, z) <= r.players[j].tolerance + 1e-7, (k, step, j)
     assert "not an equilibrium" in verdicts  # the perturbations are not all invisible
+
+
+def test_r4_no_variational_yes_from_prices_for_a_player_in_no_shared_row():
+    # p0, p1 on the budget x0 + x1 <= 1 at their VE (1/2, 1/2); q: (x - 1)^2 on its own set
+    # x <= 1/2 (a row X does not have), X bounds it by [0, 1] only. By hand z_q = 1/2 is q's
+    # best response in its own set, so z is a GNE, and z is in X; but over X, q's cost still
+    # descends (to 1): z does not solve VI(F, X). The prices of the budget say nothing of q.
+    pl = [_quad("p0", 0, 1.0, 1.0, Polyhedron(A=[[1.0]], b=lambda z: [1.0 - z[1]], lower=0.0,
+                                              upper=1.0, dim=1)),
+          _quad("p1", 1, 1.0, 1.0, Polyhedron(A=[[1.0]], b=lambda z: [1.0 - z[0]], lower=0.0,
+                                              upper=1.0, dim=1)),
+          _quad("q", 2, 1.0, 1.0, Polyhedron(A=[[1.0]], b=[0.5], lower=0.0, upper=1.0, dim=1))]
+    X = Polyhedron(A=[[1.0, 1.0, 0.0]], b=[1.0], lower=[0, 0, 0], upper=[1, 1, 1])
+    r = _verify(Game(pl, shared_constraint=X), [0.5, 0.5, 0.5])
+    assert r.verdict == "equilibrium"
+    assert r.variational == "no"

@@ -29,8 +29,8 @@ unknowns the *relative prices* ``x_j = lam_ij r_ij / Delta_i``, ``r_ij = sum_k
 |A[j, k]| w_k`` over the player's coordinates (the row's variation over the
 player's box): every column of ``M_i`` then has unit 1-norm, whatever the
 units of costs and variables. The columns are the rows that involve the
-player and are active at ``z`` (slack at most ``tol r_ij``), the equality rows
-and the active bounds. A bounded least-squares solve (BVLS: ``x >= 0``,
+player and are active at ``z`` (slack at most ``tol max_i r_ij``: one decision
+per row, for all its players), the equality rows and the active bounds. A bounded least-squares solve (BVLS: ``x >= 0``,
 equality prices free) gives the estimate and its residual
 ``max_k |M_i x + g_hat|_k`` (dimensionless: the natural residual's scale).
 
@@ -397,7 +397,7 @@ class _System:
 def _player_prices(
     game: Game, k: int, z: np.ndarray, F: np.ndarray, scales: PlayerScales, tol: float,
     free: np.ndarray, shared: Polyhedron, data: dict[str, np.ndarray], involved: np.ndarray,
-    coupled: np.ndarray,
+    coupled: np.ndarray, row_scale: np.ndarray,
 ) -> tuple[PlayerPrices, _System | None]:
     name = game.players[k].name
     sl = game.slices[k]
@@ -417,7 +417,10 @@ def _player_prices(
     slack = rhs_all - lhs
     floor = round_off(np.abs(rows_all) @ np.abs(z) + np.abs(rhs_all))
     active = involved.copy()
-    active[:m_in] &= slack[:m_in] <= tol * r[:m_in] + floor[:m_in]
+    # One decision per row for all its players (R6): the largest of their variations
+    # r_ij. Per player, a slack of 1e-8 was active for a player of width 1 and slack for
+    # one of width 1e-3, whose price complementarity then set to 0.
+    active[:m_in] &= slack[:m_in] <= tol * row_scale[:m_in] + floor[:m_in]
     # Columns: active shared rows (relative prices), then active bounds.
     cols = np.flatnonzero(active)
     lo, up = _player_bounds(game, k, shared)
@@ -573,8 +576,10 @@ def estimate_prices(
                             "point mean nothing", players, coupled, np.full(size, np.nan),
                             np.full(size, np.nan), np.full(size, np.nan), "inconclusive",
                             "no prices", tol)
+    row_scale = np.max([_units(rows_all, sl, sc)[0] for sl, sc in zip(game.slices, scales,
+                                                                      strict=True)], axis=0)
     results = [_player_prices(game, k, z, F, scales[k], tol, free_mask, shared, data, involved[k],
-                              coupled)
+                              coupled, row_scale)
                for k in range(game.n_players)]
     players = tuple(p for p, _ in results)
     missing = [p for p, inv in zip(players, involved, strict=True)

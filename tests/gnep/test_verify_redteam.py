@@ -186,10 +186,7 @@ def _narrow_budget():
 
 @pytest.mark.parametrize("d", [
     0.0,
-    pytest.param(1e-8, marks=pytest.mark.xfail(
-        strict=True, reason="redteam R6: a row is 'active' per player (slack <= tol r_ij): "
-        "slack 1e-8 is active for p1 (r = 1) but not for p0 (r = 1e-3), p0's price is set to "
-        "0 and the prices are called unequal while variational says 'yes'")),
+    1e-8,
 ])
 def test_r6_row_active_for_one_player_only_within_tolerance(d):
     # By hand at (u0, 1 - u0): p0 at its upper bound with g0 = -4 needs lam + mu = 4, lam in

@@ -80,6 +80,7 @@ __all__ = [
     "PlayerScales",
     "certificate_kind",
     "convex_gain_bound",
+    "empty_at",
     "global_search",
     "implied_bounds",
     "parametric_magnitude",
@@ -177,25 +178,44 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
     width built on it is the set's own size, not the size of a loose box.
     A coordinate the rows pin to one value keeps its declared bounds. Other
     sets get their declared bounds (a :class:`~gnep.sets.CvxpySet` has none).
+    An empty set at ``z`` leaves the bounds where the propagation found it
+    empty (:func:`empty_at` tells).
     """
+    return _propagate(fset, z, size)[:2]
+
+
+def empty_at(fset: Any, z: np.ndarray, size: int) -> bool:
+    """Whether the propagation of :func:`implied_bounds` proves the set empty at ``z``.
+
+    The propagated bounds are outer bounds, so an interval they invert by more
+    than its round-off (that of the rows' terms, of the declared width and, for a
+    parametric ``b(z)``, of the others' variables it is computed from) holds no
+    point: ``v <= 1 - 1.5`` with ``v >= 0`` (R2). Sets other than a
+    :class:`~gnep.sets.Polyhedron`: False (not proven).
+    """
+    return _propagate(fset, z, size)[2]
+
+
+def _propagate(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, bool]:
     lo, up = _bounds(fset, size)
     lo, up = lo.astype(float).copy(), up.astype(float).copy()
     if isinstance(fset, CvxpySet):
-        return _cvxpy_extent(fset, z, size)
+        return (*_cvxpy_extent(fset, z, size), False)
     if not isinstance(fset, Polyhedron):
-        return lo, up
+        return lo, up, False
     declared_lo, declared_up = lo.copy(), up.copy()
     d = fset.data(z if fset.parametric else None)
     mats = [d["A"], d["A_eq"], -d["A_eq"]]
     rhss = [d["b"], d["b_eq"], -d["b_eq"]]
     A = np.vstack([m for m in mats if m.shape[0]]) if any(m.shape[0] for m in mats) else None
     if A is None:
-        return lo, up
+        return lo, up, False
     b = np.concatenate([np.asarray(r, dtype=float) for r, m in zip(rhss, mats, strict=True)
                         if m.shape[0]])
     # Per coordinate, the round-off a propagated bound carries: a set narrower than it is
     # a coordinate pinned by its rows, not a set of that size.
     noise = np.zeros(size)
+    gap = np.zeros(size)
     for _ in range(PROPAGATION_PASSES):
         with np.errstate(invalid="ignore", over="ignore"):
             low_terms = np.where(A > 0, A * lo, np.where(A < 0, A * up, 0.0))
@@ -217,6 +237,8 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
         tighter_up, tighter_lo = np.minimum(up, new_up), np.maximum(lo, new_lo)
         # An empty set at z (an infeasible parametric point) leaves the bounds as they are.
         ok = tighter_lo <= tighter_up
+        with np.errstate(invalid="ignore"):
+            gap = np.maximum(gap, np.where(ok, 0.0, tighter_lo - tighter_up))
         lo, up = np.where(ok, tighter_lo, lo), np.where(ok, tighter_up, up)
     # A coordinate pinned by the rows at z (a binding coupling row of a GNEP leaves the
     # player no choice there) has no size of its own: its declared bounds stand.
@@ -231,7 +253,12 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
             declared = declared_up - declared_lo
             floor = np.maximum(floor, np.where(np.isfinite(declared), round_off(declared), 0.0))
         pinned = np.isfinite(up - lo) & ((up - lo) <= floor)
-    return np.where(pinned, declared_lo, lo), np.where(pinned, declared_up, up)
+        with np.errstate(divide="ignore"):
+            column = np.max(np.abs(A), axis=0)
+            others = np.where(column > 0.0, round_off(parametric_magnitude(fset, z)) / column,
+                              0.0)
+        empty = bool(np.any(gap > np.maximum(floor, others)))
+    return np.where(pinned, declared_lo, lo), np.where(pinned, declared_up, up), empty
 
 
 def _cvxpy_extent(fset: CvxpySet, z: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:

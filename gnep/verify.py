@@ -77,6 +77,7 @@ from gnep.certify import (
     PlayerScales,
     certificate_kind,
     convex_gain_bound,
+    empty_at,
     global_search,
     player_scales,
     relative_violation,
@@ -145,7 +146,8 @@ class PlayerReport:
         feasible point ``witness`` (tiny negative round-off clipped to 0).
     feasibility_violation : float
         Violation of ``z_i in S_i(z)`` relative to the set's own size
-        (bounds per coordinate width, rows per their variation over the box).
+        (bounds per coordinate width, rows per their variation over the box);
+        inf when ``S_i(z)`` is empty (:func:`gnep.certify.empty_at`).
     best_response_status : str
         Status of the library's best response (:data:`gnep.merit.BR_STATUSES`).
     best_response : numpy.ndarray
@@ -498,6 +500,10 @@ def verify(
         line = _Line(kind, convex, basis, scales, scales.epsilon(rel),
                      br_status=ni.statuses[k], br_message=ni.messages[k])
         violations[k] = relative_violation(game, k, zz[sl], zz, scales.width)
+        if empty_at(game.players[k].feasible_set, zz, game.players[k].size):
+            # No point of S_i(z) at all (R2): measured against the declared box, a loose
+            # bound read the violation 2e-8.
+            violations[k] = float("inf")
         if ni.statuses[k] == "ok":
             line.br_ok = True
             line.gain, line.best_cost, line.witness = (
@@ -676,7 +682,8 @@ def _decide(
 ) -> tuple[str, str]:
     names = game.names
     if not feasible:
-        bad = [f"{names[k]} violates its feasible set by {violations[k]:.3g} of its size"
+        bad = [f"{names[k]}'s feasible set is empty at z" if violations[k] == float("inf")
+               else f"{names[k]} violates its feasible set by {violations[k]:.3g} of its size"
                for k in range(len(lines)) if violations[k] > rel]
         return "not an equilibrium", "z is infeasible: " + "; ".join(bad)
     against = [

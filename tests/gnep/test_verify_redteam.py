@@ -86,9 +86,6 @@ def test_common_cost_scale_equal_prices_below_the_lp_threshold(s):
 
 
 # R2 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R2: when a player's slice S_i(z) is empty the "
-                   "implied bounds fall back to the declared box, so a loose upper=1e8 makes a "
-                   "200 % violation read 2e-8: 'inconclusive' instead of 'infeasible'")
 def test_r2_point_with_empty_slices_is_infeasible_whatever_the_loose_bound():
     # By hand: x1 + x2 <= 1, x >= 0. At (1.5, 1.5) each slice {v >= 0 : v <= 1 - 1.5} is
     # empty: z is infeasible (z is not in X either: 3 > 1). The redundant upper bound
@@ -595,3 +592,14 @@ def test_r4_no_variational_yes_from_prices_for_a_player_in_no_shared_row():
     r = _verify(Game(pl, shared_constraint=X), [0.5, 0.5, 0.5])
     assert r.verdict == "equilibrium"
     assert r.variational == "no"
+
+
+def test_r2_a_slice_inverted_by_round_off_only_is_not_empty():
+    # x0 + x1 <= 1 on [0, 1]^2, f_i = (x_i - 1)^2 at (1 + 2.2e-16, 0): by hand (1, 0) is a GNE
+    # (p0 at its target, p1 pinned at 0). One ulp above 1, p1's slice [0, 1 - x0] reads
+    # [0, -2.2e-16]: inverted by round-off, not an empty set (contrast R2's [0, -0.5]).
+    x0 = float(np.nextafter(1.0, 2.0))
+    assert 1.0 - x0 < 0.0
+    r = _verify(shared_game([[1, 1]], [1], [1, 1]), [x0, 0.0])
+    assert r.verdict == "equilibrium"
+    assert all(np.isfinite(p.feasibility_violation) for p in r.players)

@@ -406,6 +406,7 @@ class _Line:
     merit: float = float("nan")
     searched: bool = False
     unchallenged: str = ""
+    descent_unconfirmed: bool = False
     unbounded: bool = False
     br_ok: bool = False
     br_status: str = ""
@@ -535,6 +536,10 @@ def verify(
             _block_residuals(game, zz, F, h, free, weights, lines)
             merit_value = max(line.merit for line in lines)
             residual = max(line.residual for line in lines)
+            if feasible:
+                for k, line in enumerate(lines):
+                    if line.residual > rel and game.players[k].grad is None:
+                        _confirm_descent(game, k, zz, float(costs[k]), h[game.slices[k]], line)
 
     verdict, reason = _decide(game, lines, violations, rel, feasible, merit, problems)
     shared_prices = (estimate_prices(game, zz, F, [line.scales for line in lines], rel, free,
@@ -641,6 +646,39 @@ def _certify(
                                  else "the closed form of a cost declared nonconvex")
 
 
+#: Halvings of the step along the natural map's direction in :func:`_confirm_descent`.
+DESCENT_HALVINGS: int = 12
+
+
+def _confirm_descent(
+    game: Game, k: int, z: np.ndarray, cost_z: float, h: np.ndarray, line: _Line
+) -> None:
+    """Check a finite-difference residual's descent direction on the cost itself (R5).
+
+    A central difference at a kink of a nonsmooth cost is a "gradient" with no descent
+    direction behind it. The direction ``h_i - z_i`` (feasible: ``h_i`` is in the convex
+    ``S_i(z)``) is tried with steps ``1, 1/2, ...``; a point that lowers the cost beyond
+    its resolution confirms the residual (and is recorded as a deviation), none leaves
+    it unconfirmed, which is no evidence either way.
+    """
+    zi = z[game.slices[k]]
+    step = h - zi
+    floor = 4.0 * line.scales.resolution + round_off(abs(cost_z))
+    t = 1.0
+    for _ in range(DESCENT_HALVINGS):
+        v = zi + t * step
+        if is_feasible_deviation(game, k, v, z):
+            try:
+                value = game.cost(k, game.with_block(z, k, v))
+            except GNEPError:
+                value = float("nan")
+            if value < cost_z - floor:
+                _improve(line, cost_z, v, value)
+                return
+        t *= 0.5
+    line.descent_unconfirmed = True
+
+
 def _convexity_broken(
     game: Game, k: int, z: np.ndarray, cost_z: float, line: _Line
 ) -> list[float] | None:
@@ -696,6 +734,7 @@ def _decide(
         f"{names[k]}'s first-order residual {line.residual:.3g} > {rel:g}"
         for k, line in enumerate(lines)
         if merit and math.isfinite(line.residual) and line.residual > rel
+        and not line.descent_unconfirmed
     ]
     if against or stationary:
         reason = "; ".join(against + stationary)
@@ -706,6 +745,12 @@ def _decide(
             )
         return "not an equilibrium", reason
     unproven = list(problems)
+    unproven += [
+        f"{names[k]}'s first-order residual {line.residual:.3g} > {rel:g} rests on a "
+        "finite-difference gradient, and no step along its descent direction lowers the cost "
+        "(a kink of a nonsmooth cost, where the difference is no gradient)"
+        for k, line in enumerate(lines)
+        if merit and line.descent_unconfirmed and line.residual > rel]
     if merit:
         unproven += [f"{names[k]}'s first-order residual is not finite ({line.residual})"
                      for k, line in enumerate(lines) if not math.isfinite(line.residual)

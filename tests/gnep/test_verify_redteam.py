@@ -159,9 +159,6 @@ def test_r4_no_variational_yes_when_z_violates_a_shared_row():
 
 
 # R5 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R5: at the kink of a convex nonsmooth cost the "
-                   "central difference is a non-zero 'gradient': a first-order residual 0.3 "
-                   "reported as positive evidence (a descent direction) at the true minimizer")
 def test_r5_nonsmooth_convex_minimizer_is_not_refuted():
     # By hand: f = max(2 (x - 0.3), -(x - 0.3)) on [0, 1] is convex with minimum 0 at 0.3;
     # no feasible direction descends there. "inconclusive" would be honest; "not" is false.
@@ -603,3 +600,13 @@ def test_r2_a_slice_inverted_by_round_off_only_is_not_empty():
     r = _verify(shared_game([[1, 1]], [1], [1, 1]), [x0, 0.0])
     assert r.verdict == "equilibrium"
     assert all(np.isfinite(p.feasibility_violation) for p in r.players)
+
+
+@pytest.mark.parametrize("offset", [1e-5, -1e-4])
+def test_r5_smooth_cost_residual_with_finite_differences_still_refutes(offset):
+    # (x - 0.3)^2 on [0, 1] without a gradient: by hand, at 0.3 + offset the cost descends
+    # toward 0.3; the gain offset^2 is below eps, so only the first-order residual |offset|
+    # (> tol) refutes the point, and the cost itself confirms its descent direction.
+    p = Player("a", 1, lambda z: (z[0] - 0.3) ** 2, Box(0.0, 1.0), convex=True)
+    r = _verify(Game([p]), [0.3 + offset])
+    assert r.verdict == "not an equilibrium" and "first-order residual" in r.reason

@@ -18,7 +18,9 @@ Scales (:func:`player_scales`), all derived from the player's own data:
 * ``cost_range`` ``Delta_i``: the spread of the player's cost over points of
   its own box spanned by ``width`` around ``z_i`` (each coordinate moved to
   its two bounds, and the two corners), and at least the first-order
-  variation ``sum_k |g_k| width_k``. The best response is *not* one of the
+  variation ``sum_k |g_k| width_k``. For a polyhedron with rows, only the
+  points inside the set, and the set's own ``max - min`` of ``g^T v`` where
+  smaller (``_range_within_rows``). The best response is *not* one of the
   points, so the gain never serves as its own scale;
 * ``resolution``: ``16 eps`` times the largest cost magnitude met, the
   floating-point resolution of a cost difference.
@@ -38,8 +40,8 @@ Certificate kinds (:data:`CERTIFICATE_KINDS`, :func:`certificate_kind`):
   on an interval (:func:`gnep.symbolic.exact_best_response`), or given by the
   user as a closed-form best response (the user's claim; where the cost is
   not declared convex a seeded global search still looks for a better
-  response on small boxes, and its answer must be feasible and no worse
-  than the current block);
+  response on small boxes and polyhedra, and its answer must be feasible and
+  no worse than the current block);
 * ``"local only"``: anything else. A local best response proves nothing
   globally; :func:`global_search` looks for a better response with a seeded
   multistart, which can only yield evidence *against* an equilibrium.

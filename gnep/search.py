@@ -37,10 +37,19 @@ from gnep.sets import Polyhedron
 if TYPE_CHECKING:
     from gnep.game import Game
 
-__all__ = ["HIT_AND_RUN_POINTS", "inside", "is_feasible_deviation", "polyhedron_search"]
+__all__ = [
+    "DESCENT_HALVINGS",
+    "HIT_AND_RUN_POINTS",
+    "descent_point",
+    "inside",
+    "is_feasible_deviation",
+    "polyhedron_search",
+]
 
 #: Points of the hit-and-run walk over the set (per search).
 HIT_AND_RUN_POINTS: int = 64
+#: Halvings of the step along a descent direction in :func:`descent_point`.
+DESCENT_HALVINGS: int = 12
 
 _EPS = float(np.finfo(float).eps)
 
@@ -92,6 +101,52 @@ def is_feasible_deviation(game: Game, k: int, v: np.ndarray, z: np.ndarray) -> b
         return float(fset.violation(vv, at)) <= 0.0
     except GNEPError:
         return False
+
+
+def descent_point(
+    game: Game, k: int, z: np.ndarray, cost_z: float, h: np.ndarray, resolution: float,
+) -> tuple[np.ndarray, float] | None:
+    """A point along ``h - z_k`` that lowers player ``k``'s cost beyond its resolution, or None.
+
+    ``h`` is the natural map's point in the player's convex set, so the direction is
+    feasible; steps ``1, 1/2, ...`` (:data:`DESCENT_HALVINGS` of them) are tried, and only
+    points inside the set as computed (:func:`is_feasible_deviation`) count. It confirms
+    a first-order residual built on a finite-difference gradient (at a kink of a
+    nonsmooth cost a central difference has no descent direction behind it).
+
+    Parameters
+    ----------
+    game : Game
+    k : int
+    z : numpy.ndarray
+        Validated stacked vector.
+    cost_z : float
+        ``cost_k(z)`` [units of the player's cost].
+    h : numpy.ndarray
+        The natural map's point for the block [units of the variables].
+    resolution : float
+        Decreases up to this (plus 64 ulps of ``cost_z``) are round-off [units of cost].
+
+    Returns
+    -------
+    (numpy.ndarray, float) or None
+        The point and its cost.
+    """
+    zi = z[game.slices[k]]
+    step = np.asarray(h, dtype=float) - zi
+    floor = resolution + 64.0 * _EPS * abs(cost_z)
+    t = 1.0
+    for _ in range(DESCENT_HALVINGS):
+        v = zi + t * step
+        if is_feasible_deviation(game, k, v, z):
+            try:
+                value = game.cost(k, game.with_block(z, k, v))
+            except GNEPError:
+                value = float("nan")
+            if value < cost_z - floor:
+                return v, float(value)
+        t *= 0.5
+    return None
 
 
 def _hit_and_run(

@@ -33,8 +33,12 @@ What a verdict means (``tol`` is the relative tolerance given):
 ``"inconclusive"``
     Neither: some player has only a local certificate (nonconvex or unknown
     convexity: a local best response proves nothing globally, and the
-    seeded global search found no better response), or a best response,
-    bound or projection failed. Never read as "equilibrium".
+    seeded global search found no better response); a certificate built on
+    finite differences, or the closed form of a cost declared nonconvex, that
+    no search can challenge (a block beyond ``SEARCH_MAX_SIZE``, a
+    ``CvxpySet``); a finite-difference residual whose descent direction does
+    not lower the cost (a kink); or a best response, bound or projection
+    failed. Never read as "equilibrium".
 
 ``variational`` (games with a shared constraint ``X``): ``"yes"`` only when
 the verdict is "equilibrium" and ``z`` solves VI(F, X), tested by the
@@ -87,7 +91,7 @@ from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
 from gnep.prices import SharedPrices, estimate_prices
-from gnep.search import is_feasible_deviation
+from gnep.search import descent_point, is_feasible_deviation
 from gnep.verify_vi import _block_residuals, _metric, _unit_project, _variational
 from gnep.vi import free_mask
 
@@ -539,7 +543,14 @@ def verify(
             if feasible:
                 for k, line in enumerate(lines):
                     if line.residual > rel and game.players[k].grad is None:
-                        _confirm_descent(game, k, zz, float(costs[k]), h[game.slices[k]], line)
+                        # A central difference at a kink is no gradient (R5): the cost must
+                        # confirm the descent direction, else the residual is no evidence.
+                        found = descent_point(game, k, zz, float(costs[k]), h[game.slices[k]],
+                                              4.0 * line.scales.resolution)
+                        if found is None:
+                            line.descent_unconfirmed = True
+                        else:
+                            _improve(line, float(costs[k]), *found)
 
     verdict, reason = _decide(game, lines, violations, rel, feasible, merit, problems)
     shared_prices = (estimate_prices(game, zz, F, [line.scales for line in lines], rel, free,
@@ -644,39 +655,6 @@ def _certify(
             # nothing by itself. (A closed form with convex=None stays the user's claim.)
             line.unchallenged = ("a finite-difference gradient" if line.convex
                                  else "the closed form of a cost declared nonconvex")
-
-
-#: Halvings of the step along the natural map's direction in :func:`_confirm_descent`.
-DESCENT_HALVINGS: int = 12
-
-
-def _confirm_descent(
-    game: Game, k: int, z: np.ndarray, cost_z: float, h: np.ndarray, line: _Line
-) -> None:
-    """Check a finite-difference residual's descent direction on the cost itself (R5).
-
-    A central difference at a kink of a nonsmooth cost is a "gradient" with no descent
-    direction behind it. The direction ``h_i - z_i`` (feasible: ``h_i`` is in the convex
-    ``S_i(z)``) is tried with steps ``1, 1/2, ...``; a point that lowers the cost beyond
-    its resolution confirms the residual (and is recorded as a deviation), none leaves
-    it unconfirmed, which is no evidence either way.
-    """
-    zi = z[game.slices[k]]
-    step = h - zi
-    floor = 4.0 * line.scales.resolution + round_off(abs(cost_z))
-    t = 1.0
-    for _ in range(DESCENT_HALVINGS):
-        v = zi + t * step
-        if is_feasible_deviation(game, k, v, z):
-            try:
-                value = game.cost(k, game.with_block(z, k, v))
-            except GNEPError:
-                value = float("nan")
-            if value < cost_z - floor:
-                _improve(line, cost_z, v, value)
-                return
-        t *= 0.5
-    line.descent_unconfirmed = True
 
 
 def _convexity_broken(

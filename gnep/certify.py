@@ -431,7 +431,10 @@ def player_scales(
                     v[j] = bound
                     points.append(v)
     values_list, inside = [], []
-    rows = isinstance(p.feasible_set, Polyhedron) and _has_rows(p.feasible_set, z)
+    # A one-dimensional polyhedron is its implied interval (up to the outer round-off
+    # slack): only a row-cut set of two coordinates or more has corners outside it.
+    rows = (isinstance(p.feasible_set, Polyhedron) and p.size > 1
+            and _has_rows(p.feasible_set, z))
     for v in points:
         try:
             values_list.append(game.cost(k, game.with_block(z, k, v)))

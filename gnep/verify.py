@@ -505,7 +505,8 @@ def verify(
         line = _Line(kind, convex, basis, scales, scales.epsilon(rel),
                      br_status=ni.statuses[k], br_message=ni.messages[k])
         violations[k] = relative_violation(game, k, zz[sl], zz, scales.width)
-        if empty_at(game.players[k].feasible_set, zz, game.players[k].size):
+        if violations[k] > 0.0 and empty_at(game.players[k].feasible_set, zz,
+                                            game.players[k].size):
             # No point of S_i(z) at all (R2): measured against the declared box, a loose
             # bound read the violation 2e-8.
             violations[k] = float("inf")

@@ -139,6 +139,12 @@ class PlayerScales:
     lower, upper : numpy.ndarray
         The own coordinates' bounds the widths come from (:func:`implied_bounds`
         at the point; infinite where the set states none) [units of each variable].
+    gradient : numpy.ndarray or None
+        The gradient the scales were computed with, when ``gradient_minimum`` was.
+    gradient_minimum : float
+        A lower bound on ``min_{v in S} gradient^T v`` (:func:`linear_minimum`),
+        computed for the cost range of a row-cut set; NaN otherwise [units of cost].
+        :func:`gnep.verify` reuses it in the gain bound at the current block.
     """
 
     width: np.ndarray
@@ -146,6 +152,8 @@ class PlayerScales:
     resolution: float
     lower: np.ndarray
     upper: np.ndarray
+    gradient: np.ndarray | None = None
+    gradient_minimum: float = float("nan")
 
     @property
     def bounded(self) -> bool:
@@ -451,18 +459,20 @@ def player_scales(
     spread = float(np.max(values) - np.min(values))
     resolution = 16.0 * _EPS * float(np.max(np.abs(values)))
     delta = max(spread, first_order)
+    g = np.asarray(gradient, dtype=float)
+    g_min = float("nan")
     if rows:
-        delta = _range_within_rows(game, k, z, np.asarray(gradient, dtype=float), width,
-                                   values[np.array(inside)], first_order, delta,
-                                   bool(np.all(move)) and p.feasible_set.bounded is not False
-                                   and bool(np.all(np.isfinite(lo) & np.isfinite(up))))
-    return PlayerScales(width=width, cost_range=delta, resolution=resolution, lower=lo, upper=up)
+        delta, g_min = _range_within_rows(
+            game, k, z, g, width, values[np.array(inside)], first_order, delta,
+            bool(np.all(move)) and bool(np.all(np.isfinite(lo) & np.isfinite(up))))
+    return PlayerScales(width=width, cost_range=delta, resolution=resolution, lower=lo, upper=up,
+                        gradient=g.copy() if np.isfinite(g_min) else None, gradient_minimum=g_min)
 
 
 def _range_within_rows(
     game: Game, k: int, z: np.ndarray, g: np.ndarray, width: np.ndarray, inside: np.ndarray,
     first_order: float, box_delta: float, lp: bool,
-) -> float:
+) -> tuple[float, float]:
     """``Delta_i`` of a set cut by rows: the sample points inside it and its own first order.
 
     The sample points outside the rows (corners of the implied box) have no say in the
@@ -471,15 +481,18 @@ def _range_within_rows(
     term, ``max - min`` of ``g^T v`` over the set (two LPs, each bound valid whatever the
     solver's accuracy). A set with no size of its own at ``z`` (a coordinate pinned by
     its rows, the slice a point) keeps the box's range, as its widths keep the declared
-    bounds (:func:`implied_bounds`).
+    bounds (:func:`implied_bounds`). Returns ``Delta_i`` and the lower bound on
+    ``min g^T v`` (NaN if not computed).
     """
+    low_g = float("nan")
     if lp:
         low_g, high_g = linear_minimum(game, k, g, z, width), -linear_minimum(game, k, -g, z, width)
         if np.isfinite(low_g) and np.isfinite(high_g):
             first_order = min(first_order, max(high_g - low_g, 0.0))
+        low_g = low_g if np.isfinite(low_g) else float("nan")
     spread = float(np.max(inside) - np.min(inside)) if inside.size else 0.0
     delta = max(spread, first_order)
-    return delta if delta > round_off(box_delta) else box_delta
+    return (delta if delta > round_off(box_delta) else box_delta), low_g
 
 
 def _has_rows(fset: Polyhedron, z: np.ndarray) -> bool:
@@ -679,14 +692,16 @@ def linear_minimum(
 
 def convex_gain_bound(
     game: Game, k: int, z: np.ndarray, cost_z: float, v: np.ndarray, grad_v: np.ndarray,
-    width: np.ndarray | None = None,
+    width: np.ndarray | None = None, linear_min: float | None = None,
 ) -> float:
     """Upper bound on player ``k``'s deviation gain at ``z`` from a feasible ``v`` (convex cost).
 
     ``cost_k(z) - cost_k(v, z_-k) - min_{w in S_k(z)} grad_v^T (w - v)`` (module
-    docstring); ``inf`` when the linear minimum has no finite bound.
+    docstring); ``inf`` when the linear minimum has no finite bound. ``linear_min``:
+    a lower bound on ``min_{w in S_k(z)} grad_v^T w`` already computed
+    (:attr:`PlayerScales.gradient_minimum`), else :func:`linear_minimum` is called.
     """
-    lin = linear_minimum(game, k, grad_v, z, width)
+    lin = linear_minimum(game, k, grad_v, z, width) if linear_min is None else linear_min
     if not np.isfinite(lin):
         return float("inf")
     cost_v = game.cost(k, game.with_block(z, k, v))

@@ -617,9 +617,13 @@ def _certify(
         bounds = []
         for v in points:
             try:
-                bounds.append(convex_gain_bound(
-                    game, k, z, cost_z, v, game.gradient(k, game.with_block(z, k, v)),
-                    line.scales.width))
+                g_v = game.gradient(k, game.with_block(z, k, v))
+                known = line.scales.gradient
+                # The LP for min g^T w over the set, solved already for the cost range.
+                lin = (line.scales.gradient_minimum
+                       if known is not None and np.array_equal(g_v, known) else None)
+                bounds.append(convex_gain_bound(game, k, z, cost_z, v, g_v, line.scales.width,
+                                                linear_min=lin))
             except GNEPError:
                 continue
         line.bound = min(bounds, default=float("nan"))

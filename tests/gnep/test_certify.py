@@ -368,3 +368,28 @@ def test_implied_bounds_of_a_half_line_row():
 
     lo, up = implied_bounds(Polyhedron(A=[[-1.0]], b=[-1.0], dim=1), np.array([1.0]), 1)
     assert lo[0] == pytest.approx(1.0, abs=1e-12) and up[0] == np.inf
+
+
+def test_gain_bound_on_a_row_cut_set_matches_an_independent_lp():
+    # f = (x1 - 1)^2 + (x2 - 1)^2 on the triangle x1 + x2 <= 1, x >= 0, at (0.2, 0.1), with a
+    # "closed form" that stays put (so the bound is formed at the current block only). The
+    # convexity bound there is g^T z - min_{w in S} g^T w, g = (-1.6, -1.8): the minimum is
+    # at the vertex (0, 1), -1.8, so the bound is -0.5 + 1.8 = 1.3 (and scipy's LP agrees).
+    import warnings
+
+    import scipy.optimize
+
+    S = Polyhedron(A=[[1.0, 1.0]], b=[1.0], lower=[0.0, 0.0], upper=[1.0, 1.0])
+    p = Player("a", 2, lambda z: (z[0] - 1.0) ** 2 + (z[1] - 1.0) ** 2, S,
+               grad=lambda z: 2.0 * (np.asarray(z[:2]) - 1.0), best_response=lambda z: np.array(z[:2], float),
+               convex=True)
+    z = np.array([0.2, 0.1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = verify(Game([p]), z)
+    g = 2.0 * (z - 1.0)
+    lp = scipy.optimize.linprog(g, A_ub=[[1.0, 1.0]], b_ub=[1.0], bounds=[(0, 1), (0, 1)],
+                                method="highs")
+    assert lp.status == 0 and lp.fun == pytest.approx(-1.8, abs=1e-12)
+    assert r.players[0].gain_bound == pytest.approx(float(g @ z) - lp.fun, rel=1e-9)
+    assert r.verdict == "not an equilibrium"

@@ -125,3 +125,4 @@ def test_unbounded_polyhedron_is_searched_near_z_with_widths():
     assert global_search(g, 0, np.zeros(1), rng) is None
     v, f = global_search(g, 0, np.zeros(1), rng, width=np.array([3.0]))
     assert f == pytest.approx(0.0, abs=1e-6) and v[0] >= 0.0
+

@@ -82,7 +82,12 @@ class Player:
         (unknown). :func:`gnep.verify` certifies an equilibrium only for
         players with a global certificate; True gives one (and a gain bound
         that does not rest on the best-response solver), see
-        :mod:`gnep.certify`. A wrong True makes verdicts wrong.
+        :mod:`gnep.certify`. A wrong True makes verdicts wrong. The cost is
+        also assumed differentiable in the own block: the gain bound and the
+        first-order residual rest on its gradient (at a kink of a nonsmooth
+        cost a finite-difference residual is checked on the cost itself and
+        gives "inconclusive" when no descent follows; a ``grad`` is taken as
+        given).
 
     Raises
     ------

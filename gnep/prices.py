@@ -597,7 +597,8 @@ def estimate_prices(
             common = _common_prices_fit([sys_ for _, sys_ in results], players, coupled,
                                         data["A"].shape[0], tol)
         equal, why = common if common is not None else (
-            "inconclusive", "the linear program for common prices failed")
+            "inconclusive", "the linear program for common prices failed, or its solution "
+            "did not fit every player's stationarity within tol when checked")
     return SharedPrices(status, reason, players, coupled, scale, spread, rel_spread, equal, why,
                         tol)
 

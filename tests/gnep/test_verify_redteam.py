@@ -1,7 +1,10 @@
 """Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R10).
 
-Each finding is a test asserting the correct behaviour, marked strict ``xfail`` until it is
-fixed (``/work/helpers/redteam_findings.md`` has the reproducers and the suggested fixes).
+Each finding is a test asserting the correct behaviour; they were strict ``xfail`` until
+fixed, and all are fixed now (branch fixverify; the findings, their reproducers and the
+suggested fixes are in the red team's report). A few tests added with the fixes check
+the other side of a fix (a round-off inversion is no empty set, a smooth residual with
+finite differences still refutes, a player in no shared row).
 The other tests are attacks that the verifier withstood; they pin the behaviour. Ground
 truth: hand-derived KKT multipliers and equilibria (stated next to each test), and for the
 slot game the players' problems re-solved by cvxpy from their own data.

@@ -453,8 +453,18 @@ def player_scales(
             if relative_violation(game, k, v, z, width) > 0.0:
                 continue
             raise
-        inside.append(not rows or v is zi or relative_violation(game, k, v, z, width) <= 0.0)
     values = np.array(values_list)
+    if rows:
+        assert isinstance(p.feasible_set, Polyhedron)
+        # The range over the set itself: each sample point pulled back from z_i toward it
+        # to the set's boundary (its direction first projected onto the equalities' null
+        # space), so that the points are the set's own, not corners of its implied box.
+        for v in _pulled_in(p.feasible_set, z, zi, points[1:], lo, up):
+            try:
+                inside.append(game.cost(k, game.with_block(z, k, v)))
+            except InvalidInputError:
+                continue
+        inside.append(float(game.cost(k, z)))
     first_order = float(np.sum(np.abs(gradient) * width))
     spread = float(np.max(values) - np.min(values))
     resolution = 16.0 * _EPS * float(np.max(np.abs(values)))
@@ -463,21 +473,58 @@ def player_scales(
     g_min = float("nan")
     if rows:
         delta, g_min = _range_within_rows(
-            game, k, z, g, width, values[np.array(inside)], first_order, delta,
+            game, k, z, g, width, np.array(inside), first_order, delta,
             bool(np.all(move)) and bool(np.all(np.isfinite(lo) & np.isfinite(up))))
     return PlayerScales(width=width, cost_range=delta, resolution=resolution, lower=lo, upper=up,
                         gradient=g.copy() if np.isfinite(g_min) else None, gradient_minimum=g_min)
+
+
+def _pulled_in(
+    fset: Polyhedron, z: np.ndarray, zi: np.ndarray, points: list[np.ndarray], lo: np.ndarray,
+    up: np.ndarray,
+) -> list[np.ndarray]:
+    """Points ``z_i + t (P (v - z_i))`` of the set, ``t <= 1`` the largest the rows and bounds allow.
+
+    ``P`` projects onto the null space of the equality rows (a least-squares solve
+    with their Gram matrix). A point that cannot move (``t = 0``: a pinned slice, an
+    infeasible ``z_i``) is left out.
+    """
+    d = fset.data(z if fset.parametric else None)
+    A, b, A_eq = d["A"], np.asarray(d["b"], float), d["A_eq"]
+    slack = np.maximum(b - A @ zi, 0.0) if A.shape[0] else np.zeros(0)
+    gram = A_eq @ A_eq.T if A_eq.shape[0] else None
+    out = []
+    for v in points:
+        step = np.asarray(v, float) - zi
+        if gram is not None:
+            step = step - A_eq.T @ np.linalg.lstsq(np.atleast_2d(gram), A_eq @ step,
+                                                   rcond=None)[0]
+        if not np.any(step):
+            continue
+        t = 1.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if A.shape[0]:
+                rate = A @ step
+                t = min(t, float(np.min(np.where(rate > 0.0, slack / rate, np.inf),
+                                        initial=np.inf)))
+            to_up = np.where((step > 0.0) & np.isfinite(up), (up - zi) / step, np.inf)
+            to_lo = np.where((step < 0.0) & np.isfinite(lo), (lo - zi) / step, np.inf)
+        t = min(t, float(np.min(to_up)), float(np.min(to_lo)))
+        if t > 0.0:
+            out.append(zi + t * step)
+    return out
 
 
 def _range_within_rows(
     game: Game, k: int, z: np.ndarray, g: np.ndarray, width: np.ndarray, inside: np.ndarray,
     first_order: float, box_delta: float, lp: bool,
 ) -> tuple[float, float]:
-    """``Delta_i`` of a set cut by rows: the sample points inside it and its own first order.
+    """``Delta_i`` of a set cut by rows: sample points of the set and its own first order.
 
     The sample points outside the rows (corners of the implied box) have no say in the
     cost's range over the set (R7: corners across a thin strip, where the cost is 1e8
-    times its range over the strip, made eps 100); nor has the box in the first-order
+    times its range over the strip, made eps 100): they are pulled back into the set
+    (:func:`_pulled_in`), and ``inside`` holds the costs there; nor has the box in the first-order
     term, ``max - min`` of ``g^T v`` over the set (two LPs, each bound valid whatever the
     solver's accuracy). A set with no size of its own at ``z`` (a coordinate pinned by
     its rows, the slice a point) keeps the box's range, as its widths keep the declared

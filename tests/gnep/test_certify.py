@@ -393,3 +393,25 @@ def test_gain_bound_on_a_row_cut_set_matches_an_independent_lp():
     assert lp.status == 0 and lp.fun == pytest.approx(-1.8, abs=1e-12)
     assert r.players[0].gain_bound == pytest.approx(float(g @ z) - lp.fun, rel=1e-9)
     assert r.verdict == "not an equilibrium"
+
+
+@pytest.mark.parametrize("x1", [0.3, float(np.nextafter(0.3, 1.0)), 0.3 + 1e-9])
+def test_cost_range_on_an_equality_segment_is_the_segments_own(x1):
+    # f = (x1 - 0.3)^2 on the segment x1 + x2 = 1 of [0, 1]^2. By hand its variation over the
+    # segment is max(0.3^2, 0.7^2) = 0.49 at most; no coordinate move stays on the segment,
+    # so the sample points are pulled into it along the segment: (0.65, 0.35) gives 0.1225.
+    # At the minimizer (its gradient 0, or 1e-16 one ulp away, or 2e-9 a solver's 1e-9 away,
+    # well within tol 1e-6 of the segment's length) the cost range is
+    # of that order, not the gradient's round-off, and the point is certified.
+    import warnings
+
+    S = Polyhedron(A_eq=[[1.0, 1.0]], b_eq=[1.0], lower=[0.0, 0.0], upper=[1.0, 1.0])
+    p = Player("a", 2, lambda z: (z[0] - 0.3) ** 2, S,
+               grad=lambda z: np.array([2.0 * (z[0] - 0.3), 0.0]), convex=True)
+    g = Game([p])
+    z = np.array([x1, 1.0 - x1])
+    sc = player_scales(g, 0, z, g.gradient(0, z))
+    assert 0.1 <= sc.cost_range <= 0.49
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert verify(g, z).verdict == "equilibrium"

@@ -18,9 +18,9 @@ Scales (:func:`player_scales`), all derived from the player's own data:
 * ``cost_range`` ``Delta_i``: the spread of the player's cost over points of
   its own box spanned by ``width`` around ``z_i`` (each coordinate moved to
   its two bounds, and the two corners), and at least the first-order
-  variation ``sum_k |g_k| width_k``. For a polyhedron with rows, only the
-  points inside the set, and the set's own ``max - min`` of ``g^T v`` where
-  smaller (``_range_within_rows``). The best response is *not* one of the
+  variation ``sum_k |g_k| width_k``. For a polyhedron with rows, the points
+  pulled back into the set along their directions (``_pulled_in``), and the
+  set's own ``max - min`` of ``g^T v`` where smaller (``_range_within_rows``). The best response is *not* one of the
   points, so the gain never serves as its own scale;
 * ``resolution``: ``16 eps`` times the largest cost magnitude met, the
   floating-point resolution of a cost difference.

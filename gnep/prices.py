@@ -530,8 +530,8 @@ def estimate_prices(
         Coordinates that may move (others are held fixed: their stationarity
         is not required).
     feasible : bool, optional
-        Whether ``z`` is feasible (prices at an infeasible point mean nothing:
-        not estimated).
+        Whether ``z`` is feasible, for the players' sets and the shared set
+        (prices at an infeasible point mean nothing: not estimated).
 
     Returns
     -------
@@ -569,10 +569,11 @@ def estimate_prices(
     coupled = involved.sum(axis=0) >= 2
     free_mask = np.ones(game.n, bool) if free is None else np.asarray(free, bool)
     if not feasible:
-        players = tuple(_not_estimated(p.name, "z is infeasible",
+        players = tuple(_not_estimated(p.name, "z is infeasible (or outside the shared set)",
                                        _units(rows_all, sl, sc)[1])
                         for p, sl, sc in zip(game.players, game.slices, scales, strict=True))
-        return SharedPrices("not estimated", "z is infeasible: multipliers at an infeasible "
+        return SharedPrices("not estimated", "z is infeasible (or outside the shared set): "
+                            "multipliers at an infeasible "
                             "point mean nothing", players, coupled, np.full(size, np.nan),
                             np.full(size, np.nan), np.full(size, np.nan), "inconclusive",
                             "no prices", tol)

@@ -92,7 +92,14 @@ from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
 from gnep.prices import SharedPrices, estimate_prices
 from gnep.search import descent_point, is_feasible_deviation
-from gnep.verify_vi import _block_residuals, _metric, _unit_project, _variational
+from gnep.sets import Polyhedron
+from gnep.verify_vi import (
+    _block_residuals,
+    _metric,
+    _shared_violation,
+    _unit_project,
+    _variational,
+)
 from gnep.vi import free_mask
 
 __all__ = [
@@ -554,8 +561,12 @@ def verify(
                             _improve(line, float(costs[k]), *found)
 
     verdict, reason = _decide(game, lines, violations, rel, feasible, merit, problems)
+    # Prices are multipliers of X's rows: at a point outside X (player sets that omit a
+    # row of X, R4) they mean nothing, as at a point outside the players' sets.
+    in_shared = not isinstance(game.shared_constraint, Polyhedron) or _shared_violation(
+        game.shared_constraint, zz, np.concatenate([line.scales.width for line in lines])) <= rel
     shared_prices = (estimate_prices(game, zz, F, [line.scales for line in lines], rel, free,
-                                     feasible) if prices else None)
+                                     feasible and in_shared) if prices else None)
     variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines,
                                                        shared_prices)
     players = tuple(_player_report(game, k, line, ni, float(costs[k]), violations[k], rel)

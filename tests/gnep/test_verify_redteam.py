@@ -159,6 +159,8 @@ def test_r4_no_variational_yes_when_z_violates_a_shared_row():
     r = _verify(Game(pl, shared_constraint=X), [1.0, 1.0])
     assert r.verdict == "equilibrium"
     assert r.variational != "yes"
+    # and the prices of X's rows at a point outside X mean nothing: not "equal"
+    assert r.prices.status == "not estimated" and r.prices.equal == "inconclusive"
 
 
 # R5 -------------------------------------------------------------------------------------

@@ -18,7 +18,9 @@ Scales (:func:`player_scales`), all derived from the player's own data:
 * ``cost_range`` ``Delta_i``: the spread of the player's cost over points of
   its own box spanned by ``width`` around ``z_i`` (each coordinate moved to
   its two bounds, and the two corners), and at least the first-order
-  variation ``sum_k |g_k| width_k``. The best response is *not* one of the
+  variation ``sum_k |g_k| width_k``. For a polyhedron with rows, the points
+  pulled back into the set along their directions (``_pulled_in``), and the
+  set's own ``max - min`` of ``g^T v`` where smaller (``_range_within_rows``). The best response is *not* one of the
   points, so the gain never serves as its own scale;
 * ``resolution``: ``16 eps`` times the largest cost magnitude met, the
   floating-point resolution of a cost difference.
@@ -38,8 +40,8 @@ Certificate kinds (:data:`CERTIFICATE_KINDS`, :func:`certificate_kind`):
   on an interval (:func:`gnep.symbolic.exact_best_response`), or given by the
   user as a closed-form best response (the user's claim; where the cost is
   not declared convex a seeded global search still looks for a better
-  response on small boxes, and its answer must be feasible and no worse
-  than the current block);
+  response on small boxes and polyhedra, and its answer must be feasible and
+  no worse than the current block);
 * ``"local only"``: anything else. A local best response proves nothing
   globally; :func:`global_search` looks for a better response with a seeded
   multistart, which can only yield evidence *against* an equilibrium.
@@ -80,6 +82,7 @@ __all__ = [
     "PlayerScales",
     "certificate_kind",
     "convex_gain_bound",
+    "empty_at",
     "global_search",
     "implied_bounds",
     "parametric_magnitude",
@@ -136,6 +139,12 @@ class PlayerScales:
     lower, upper : numpy.ndarray
         The own coordinates' bounds the widths come from (:func:`implied_bounds`
         at the point; infinite where the set states none) [units of each variable].
+    gradient : numpy.ndarray or None
+        The gradient the scales were computed with, when ``gradient_minimum`` was.
+    gradient_minimum : float
+        A lower bound on ``min_{v in S} gradient^T v`` (:func:`linear_minimum`),
+        computed for the cost range of a row-cut set; NaN otherwise [units of cost].
+        :func:`gnep.verify` reuses it in the gain bound at the current block.
     """
 
     width: np.ndarray
@@ -143,6 +152,8 @@ class PlayerScales:
     resolution: float
     lower: np.ndarray
     upper: np.ndarray
+    gradient: np.ndarray | None = None
+    gradient_minimum: float = float("nan")
 
     @property
     def bounded(self) -> bool:
@@ -177,25 +188,44 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
     width built on it is the set's own size, not the size of a loose box.
     A coordinate the rows pin to one value keeps its declared bounds. Other
     sets get their declared bounds (a :class:`~gnep.sets.CvxpySet` has none).
+    An empty set at ``z`` leaves the bounds where the propagation found it
+    empty (:func:`empty_at` tells).
     """
+    return _propagate(fset, z, size)[:2]
+
+
+def empty_at(fset: Any, z: np.ndarray, size: int) -> bool:
+    """Whether the propagation of :func:`implied_bounds` proves the set empty at ``z``.
+
+    The propagated bounds are outer bounds, so an interval they invert by more
+    than its round-off (that of the rows' terms, of the declared width and, for a
+    parametric ``b(z)``, of the others' variables it is computed from) holds no
+    point: ``v <= 1 - 1.5`` with ``v >= 0`` (R2). Sets other than a
+    :class:`~gnep.sets.Polyhedron`: False (not proven).
+    """
+    return _propagate(fset, z, size)[2]
+
+
+def _propagate(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, bool]:
     lo, up = _bounds(fset, size)
     lo, up = lo.astype(float).copy(), up.astype(float).copy()
     if isinstance(fset, CvxpySet):
-        return _cvxpy_extent(fset, z, size)
+        return (*_cvxpy_extent(fset, z, size), False)
     if not isinstance(fset, Polyhedron):
-        return lo, up
+        return lo, up, False
     declared_lo, declared_up = lo.copy(), up.copy()
     d = fset.data(z if fset.parametric else None)
     mats = [d["A"], d["A_eq"], -d["A_eq"]]
     rhss = [d["b"], d["b_eq"], -d["b_eq"]]
     A = np.vstack([m for m in mats if m.shape[0]]) if any(m.shape[0] for m in mats) else None
     if A is None:
-        return lo, up
+        return lo, up, False
     b = np.concatenate([np.asarray(r, dtype=float) for r, m in zip(rhss, mats, strict=True)
                         if m.shape[0]])
     # Per coordinate, the round-off a propagated bound carries: a set narrower than it is
     # a coordinate pinned by its rows, not a set of that size.
     noise = np.zeros(size)
+    gap = np.zeros(size)
     for _ in range(PROPAGATION_PASSES):
         with np.errstate(invalid="ignore", over="ignore"):
             low_terms = np.where(A > 0, A * lo, np.where(A < 0, A * up, 0.0))
@@ -217,14 +247,28 @@ def implied_bounds(fset: Any, z: np.ndarray, size: int) -> tuple[np.ndarray, np.
         tighter_up, tighter_lo = np.minimum(up, new_up), np.maximum(lo, new_lo)
         # An empty set at z (an infeasible parametric point) leaves the bounds as they are.
         ok = tighter_lo <= tighter_up
+        with np.errstate(invalid="ignore"):
+            gap = np.maximum(gap, np.where(ok, 0.0, tighter_lo - tighter_up))
         lo, up = np.where(ok, tighter_lo, lo), np.where(ok, tighter_up, up)
     # A coordinate pinned by the rows at z (a binding coupling row of a GNEP leaves the
     # player no choice there) has no size of its own: its declared bounds stand.
     # Only a finite interval can be pinned (256 eps * inf read every half-line as pinned).
+    # A parametric b(z) also carries the round-off of the others' variables it is computed
+    # from, which the rows' data here do not show (R3: 1 - 0.7 - 0.3 = 5.6e-17 made a slice
+    # [0, 5.6e-17] where 1 - (0.7 + 0.3) makes the point {0}): an extent below the
+    # round-off of the declared width is no size either.
     with np.errstate(invalid="ignore"):
-        pinned = np.isfinite(up - lo) & (
-            (up - lo) <= np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up))))
-    return np.where(pinned, declared_lo, lo), np.where(pinned, declared_up, up)
+        floor = np.maximum(noise, 256.0 * _EPS * np.maximum(np.abs(lo), np.abs(up)))
+        if fset.parametric:
+            declared = declared_up - declared_lo
+            floor = np.maximum(floor, np.where(np.isfinite(declared), round_off(declared), 0.0))
+        pinned = np.isfinite(up - lo) & ((up - lo) <= floor)
+        with np.errstate(divide="ignore"):
+            column = np.max(np.abs(A), axis=0)
+            others = np.where(column > 0.0, round_off(parametric_magnitude(fset, z)) / column,
+                              0.0)
+        empty = bool(np.any(gap > np.maximum(floor, others)))
+    return np.where(pinned, declared_lo, lo), np.where(pinned, declared_up, up), empty
 
 
 def _cvxpy_extent(fset: CvxpySet, z: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -394,7 +438,11 @@ def player_scales(
                     v = zi.copy()
                     v[j] = bound
                     points.append(v)
-    values_list = []
+    values_list, inside = [], []
+    # A one-dimensional polyhedron is its implied interval (up to the outer round-off
+    # slack): only a row-cut set of two coordinates or more has corners outside it.
+    rows = (isinstance(p.feasible_set, Polyhedron) and p.size > 1
+            and _has_rows(p.feasible_set, z))
     for v in points:
         try:
             values_list.append(game.cost(k, game.with_block(z, k, v)))
@@ -406,11 +454,97 @@ def player_scales(
                 continue
             raise
     values = np.array(values_list)
+    if rows:
+        assert isinstance(p.feasible_set, Polyhedron)
+        # The range over the set itself: each sample point pulled back from z_i toward it
+        # to the set's boundary (its direction first projected onto the equalities' null
+        # space), so that the points are the set's own, not corners of its implied box.
+        for v in _pulled_in(p.feasible_set, z, zi, points[1:], lo, up):
+            try:
+                inside.append(game.cost(k, game.with_block(z, k, v)))
+            except InvalidInputError:
+                continue
+        inside.append(float(game.cost(k, z)))
     first_order = float(np.sum(np.abs(gradient) * width))
     spread = float(np.max(values) - np.min(values))
     resolution = 16.0 * _EPS * float(np.max(np.abs(values)))
-    return PlayerScales(width=width, cost_range=max(spread, first_order), resolution=resolution,
-                        lower=lo, upper=up)
+    delta = max(spread, first_order)
+    g = np.asarray(gradient, dtype=float)
+    g_min = float("nan")
+    if rows:
+        delta, g_min = _range_within_rows(
+            game, k, z, g, width, np.array(inside), first_order, delta,
+            bool(np.all(move)) and bool(np.all(np.isfinite(lo) & np.isfinite(up))))
+    return PlayerScales(width=width, cost_range=delta, resolution=resolution, lower=lo, upper=up,
+                        gradient=g.copy() if np.isfinite(g_min) else None, gradient_minimum=g_min)
+
+
+def _pulled_in(
+    fset: Polyhedron, z: np.ndarray, zi: np.ndarray, points: list[np.ndarray], lo: np.ndarray,
+    up: np.ndarray,
+) -> list[np.ndarray]:
+    """Points ``z_i + t (P (v - z_i))`` of the set, ``t <= 1`` the largest the rows and bounds allow.
+
+    ``P`` projects onto the null space of the equality rows (a least-squares solve
+    with their Gram matrix). A point that cannot move (``t = 0``: a pinned slice, an
+    infeasible ``z_i``) is left out.
+    """
+    d = fset.data(z if fset.parametric else None)
+    A, b, A_eq = d["A"], np.asarray(d["b"], float), d["A_eq"]
+    slack = np.maximum(b - A @ zi, 0.0) if A.shape[0] else np.zeros(0)
+    gram = A_eq @ A_eq.T if A_eq.shape[0] else None
+    out = []
+    for v in points:
+        step = np.asarray(v, float) - zi
+        if gram is not None:
+            step = step - A_eq.T @ np.linalg.lstsq(np.atleast_2d(gram), A_eq @ step,
+                                                   rcond=None)[0]
+        if not np.any(step):
+            continue
+        t = 1.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if A.shape[0]:
+                rate = A @ step
+                t = min(t, float(np.min(np.where(rate > 0.0, slack / rate, np.inf),
+                                        initial=np.inf)))
+            to_up = np.where((step > 0.0) & np.isfinite(up), (up - zi) / step, np.inf)
+            to_lo = np.where((step < 0.0) & np.isfinite(lo), (lo - zi) / step, np.inf)
+        t = min(t, float(np.min(to_up)), float(np.min(to_lo)))
+        if t > 0.0:
+            out.append(zi + t * step)
+    return out
+
+
+def _range_within_rows(
+    game: Game, k: int, z: np.ndarray, g: np.ndarray, width: np.ndarray, inside: np.ndarray,
+    first_order: float, box_delta: float, lp: bool,
+) -> tuple[float, float]:
+    """``Delta_i`` of a set cut by rows: sample points of the set and its own first order.
+
+    The sample points outside the rows (corners of the implied box) have no say in the
+    cost's range over the set (R7: corners across a thin strip, where the cost is 1e8
+    times its range over the strip, made eps 100): they are pulled back into the set
+    (:func:`_pulled_in`), and ``inside`` holds the costs there; nor has the box in the first-order
+    term, ``max - min`` of ``g^T v`` over the set (two LPs, each bound valid whatever the
+    solver's accuracy). A set with no size of its own at ``z`` (a coordinate pinned by
+    its rows, the slice a point) keeps the box's range, as its widths keep the declared
+    bounds (:func:`implied_bounds`). Returns ``Delta_i`` and the lower bound on
+    ``min g^T v`` (NaN if not computed).
+    """
+    low_g = float("nan")
+    if lp:
+        low_g, high_g = linear_minimum(game, k, g, z, width), -linear_minimum(game, k, -g, z, width)
+        if np.isfinite(low_g) and np.isfinite(high_g):
+            first_order = min(first_order, max(high_g - low_g, 0.0))
+        low_g = low_g if np.isfinite(low_g) else float("nan")
+    spread = float(np.max(inside) - np.min(inside)) if inside.size else 0.0
+    delta = max(spread, first_order)
+    return (delta if delta > round_off(box_delta) else box_delta), low_g
+
+
+def _has_rows(fset: Polyhedron, z: np.ndarray) -> bool:
+    d = fset.data(z if fset.parametric else None)
+    return bool(d["A"].shape[0] or d["A_eq"].shape[0])
 
 
 def relative_violation(game: Game, k: int, v: np.ndarray, z: np.ndarray, width: np.ndarray) -> float:
@@ -605,14 +739,16 @@ def linear_minimum(
 
 def convex_gain_bound(
     game: Game, k: int, z: np.ndarray, cost_z: float, v: np.ndarray, grad_v: np.ndarray,
-    width: np.ndarray | None = None,
+    width: np.ndarray | None = None, linear_min: float | None = None,
 ) -> float:
     """Upper bound on player ``k``'s deviation gain at ``z`` from a feasible ``v`` (convex cost).
 
     ``cost_k(z) - cost_k(v, z_-k) - min_{w in S_k(z)} grad_v^T (w - v)`` (module
-    docstring); ``inf`` when the linear minimum has no finite bound.
+    docstring); ``inf`` when the linear minimum has no finite bound. ``linear_min``:
+    a lower bound on ``min_{w in S_k(z)} grad_v^T w`` already computed
+    (:attr:`PlayerScales.gradient_minimum`), else :func:`linear_minimum` is called.
     """
-    lin = linear_minimum(game, k, grad_v, z, width)
+    lin = linear_minimum(game, k, grad_v, z, width) if linear_min is None else linear_min
     if not np.isfinite(lin):
         return float("inf")
     cost_v = game.cost(k, game.with_block(z, k, v))
@@ -620,21 +756,55 @@ def convex_gain_bound(
 
 
 def global_search(
-    game: Game, k: int, z: np.ndarray, rng: np.random.Generator, starts: int = 8
+    game: Game, k: int, z: np.ndarray, rng: np.random.Generator, starts: int = 8,
+    width: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float] | None:
-    """Seeded multistart for a better response of a local-only player on a bounded box.
+    """Seeded multistart for a better response on a bounded box or polyhedron.
 
-    A grid of the box (``9`` points per coordinate, at most ``SEARCH_MAX_SIZE``
-    coordinates) and ``starts`` random points are evaluated; L-BFGS-B is run
-    from the best ``starts`` of them. Returns the best point found and its
-    cost, or None when the set is not a bounded box (or the block is large).
-    Only evidence *against* an equilibrium can come from it.
+    Box: a grid of the box (``9`` points per coordinate, at most
+    ``SEARCH_MAX_SIZE`` coordinates) and ``starts`` random points are
+    evaluated; L-BFGS-B is run from the best ``starts`` of them. Polyhedron:
+    the same over its implied box at ``z``, keeping the points inside the set,
+    with a hit-and-run walk over the set and SLSQP under its rows
+    (:func:`gnep.search.polyhedron_search`). Returns the best point found and
+    its cost, or None when no search runs: a set that is neither, a block
+    larger than ``SEARCH_MAX_SIZE``, an empty set at ``z``, or an unbounded set
+    without ``width``. With ``width`` (the player's coordinate widths [units of
+    each variable]) an unbounded side is searched up to ``width`` from ``z``:
+    a search near ``z``, where a finite-difference gradient can mislead, and
+    still only evidence against. Only evidence *against* an equilibrium can
+    come from it.
     """
     p = game.players[k]
     fset = p.feasible_set
-    if not isinstance(fset, Box) or not fset.bounded or p.size > SEARCH_MAX_SIZE:
+    if p.size > SEARCH_MAX_SIZE or not isinstance(fset, Box | Polyhedron):
         return None
-    lo, up = np.asarray(fset.lower), np.asarray(fset.upper)
+    zi = z[game.slices[k]]
+
+    def finite(lo1: np.ndarray, up1: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        if width is not None:
+            lo1 = np.where(np.isfinite(lo1), lo1, zi - width)
+            up1 = np.where(np.isfinite(up1), up1, zi + width)
+        if not (np.all(np.isfinite(lo1)) and np.all(np.isfinite(up1))):
+            return None
+        return lo1, up1
+
+    if isinstance(fset, Polyhedron):
+        from gnep.search import polyhedron_search  # it builds on this module: import late
+
+        at = z if fset.parametric else None
+        if fset.dim == 1 and fset.data(at)["A_eq"].shape[0] == 0:
+            iv = interval(fset, at)
+            if iv is None:
+                return None
+            box = finite(np.array([iv[0]]), np.array([iv[1]]))
+        else:
+            box = finite(*implied_bounds(fset, z, p.size))
+        return None if box is None else polyhedron_search(game, k, z, rng, starts, *box)
+    box = finite(np.asarray(fset.lower, float), np.asarray(fset.upper, float))
+    if box is None:
+        return None
+    lo, up = box
     axes = [np.linspace(lo[j], up[j], 9) for j in range(p.size)]
     grid = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
     cand = np.vstack([grid, rng.uniform(lo, up, size=(starts, p.size))])

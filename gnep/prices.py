@@ -29,8 +29,8 @@ unknowns the *relative prices* ``x_j = lam_ij r_ij / Delta_i``, ``r_ij = sum_k
 |A[j, k]| w_k`` over the player's coordinates (the row's variation over the
 player's box): every column of ``M_i`` then has unit 1-norm, whatever the
 units of costs and variables. The columns are the rows that involve the
-player and are active at ``z`` (slack at most ``tol r_ij``), the equality rows
-and the active bounds. A bounded least-squares solve (BVLS: ``x >= 0``,
+player and are active at ``z`` (slack at most ``tol max_i r_ij``: one decision
+per row, for all its players), the equality rows and the active bounds. A bounded least-squares solve (BVLS: ``x >= 0``,
 equality prices free) gives the estimate and its residual
 ``max_k |M_i x + g_hat|_k`` (dimensionless: the natural residual's scale).
 
@@ -397,7 +397,7 @@ class _System:
 def _player_prices(
     game: Game, k: int, z: np.ndarray, F: np.ndarray, scales: PlayerScales, tol: float,
     free: np.ndarray, shared: Polyhedron, data: dict[str, np.ndarray], involved: np.ndarray,
-    coupled: np.ndarray,
+    coupled: np.ndarray, row_scale: np.ndarray,
 ) -> tuple[PlayerPrices, _System | None]:
     name = game.players[k].name
     sl = game.slices[k]
@@ -417,7 +417,10 @@ def _player_prices(
     slack = rhs_all - lhs
     floor = round_off(np.abs(rows_all) @ np.abs(z) + np.abs(rhs_all))
     active = involved.copy()
-    active[:m_in] &= slack[:m_in] <= tol * r[:m_in] + floor[:m_in]
+    # One decision per row for all its players (R6): the largest of their variations
+    # r_ij. Per player, a slack of 1e-8 was active for a player of width 1 and slack for
+    # one of width 1e-3, whose price complementarity then set to 0.
+    active[:m_in] &= slack[:m_in] <= tol * row_scale[:m_in] + floor[:m_in]
     # Columns: active shared rows (relative prices), then active bounds.
     cols = np.flatnonzero(active)
     lo, up = _player_bounds(game, k, shared)
@@ -527,8 +530,8 @@ def estimate_prices(
         Coordinates that may move (others are held fixed: their stationarity
         is not required).
     feasible : bool, optional
-        Whether ``z`` is feasible (prices at an infeasible point mean nothing:
-        not estimated).
+        Whether ``z`` is feasible, for the players' sets and the shared set
+        (prices at an infeasible point mean nothing: not estimated).
 
     Returns
     -------
@@ -566,15 +569,18 @@ def estimate_prices(
     coupled = involved.sum(axis=0) >= 2
     free_mask = np.ones(game.n, bool) if free is None else np.asarray(free, bool)
     if not feasible:
-        players = tuple(_not_estimated(p.name, "z is infeasible",
+        players = tuple(_not_estimated(p.name, "z is infeasible (or outside the shared set)",
                                        _units(rows_all, sl, sc)[1])
                         for p, sl, sc in zip(game.players, game.slices, scales, strict=True))
-        return SharedPrices("not estimated", "z is infeasible: multipliers at an infeasible "
+        return SharedPrices("not estimated", "z is infeasible (or outside the shared set): "
+                            "multipliers at an infeasible "
                             "point mean nothing", players, coupled, np.full(size, np.nan),
                             np.full(size, np.nan), np.full(size, np.nan), "inconclusive",
                             "no prices", tol)
+    row_scale = np.max([_units(rows_all, sl, sc)[0] for sl, sc in zip(game.slices, scales,
+                                                                      strict=True)], axis=0)
     results = [_player_prices(game, k, z, F, scales[k], tol, free_mask, shared, data, involved[k],
-                              coupled)
+                              coupled, row_scale)
                for k in range(game.n_players)]
     players = tuple(p for p, _ in results)
     missing = [p for p, inv in zip(players, involved, strict=True)
@@ -592,7 +598,8 @@ def estimate_prices(
             common = _common_prices_fit([sys_ for _, sys_ in results], players, coupled,
                                         data["A"].shape[0], tol)
         equal, why = common if common is not None else (
-            "inconclusive", "the linear program for common prices failed")
+            "inconclusive", "the linear program for common prices failed, or its solution "
+            "did not fit every player's stationarity within tol when checked")
     return SharedPrices(status, reason, players, coupled, scale, spread, rel_spread, equal, why,
                         tol)
 
@@ -689,14 +696,20 @@ def _common_prices_fit(
 ) -> tuple[str, str] | None:
     """Whether one price per coupled row fits every player's stationarity within ``tol`` (LP).
 
-    Unknowns: the common raw price of each coupled row active for every player in it
-    (a row slack for one of them has price 0 for all), and each player's other
-    columns; constraints ``|M_i x_i + g_hat_i| <= tol`` per player. Feasible: "yes";
-    infeasible: "no"; a solver failure: None.
+    Unknowns: the common price of each coupled row active for every player in it
+    (a row slack for one of them has price 0 for all), in units of the row's price
+    scale ``sigma_j = min_i unit_ij`` (dimensionless, so the coefficients
+    ``M[:, c] sigma_j / unit_ij`` are at most 1 whatever the costs' common scale:
+    raw prices made them ``1 / unit_ij``, which HiGHS drops below 1e-9 and rejects
+    above 1e15), and each player's other columns; constraints ``|M_i x_i + g_hat_i|
+    <= tol`` per player. Feasible, and the solution's residuals recomputed here
+    within ``tol`` (up to HiGHS's feasibility tolerance): "yes"; infeasible: "no";
+    a solver failure or a solution that does not check: None.
     """
     common = [j for j in np.flatnonzero(coupled)
               if all(p.active[j] for p in players if math.isfinite(p.unit[j]))]
     index = {j: t for t, j in enumerate(common)}
+    sigma = {j: min(p.unit[j] for p in players if math.isfinite(p.unit[j])) for j in common}
     n_var = len(common)
     owners: list[tuple[int, list[int], list[int]]] = []
     bounds: list[tuple[float | None, float | None]] = [
@@ -725,8 +738,8 @@ def _common_prices_fit(
         rows = np.zeros((sys_.M.shape[0], n_var))
         for c, j in enumerate(sys_.cols):
             if j in index:
-                # relative price = raw / unit_ij
-                rows[:, index[j]] = sys_.M[:, c] / players[i].unit[j]
+                # relative price = raw / unit_ij = u_j sigma_j / unit_ij
+                rows[:, index[j]] = sys_.M[:, c] * (sigma[j] / players[i].unit[j])
         for c, v in zip(own_cols, var_ids, strict=True):
             rows[:, v] = sys_.M[:, c]
         blocks_ub += [rows, -rows]
@@ -740,6 +753,15 @@ def _common_prices_fit(
                                  b_ub=np.concatenate(rhs_ub), bounds=bounds, method="highs",
                                  options=_HIGHS)
     unique = all(p.unique for p in players if p.status == "estimated")
+    if res.status == 0:
+        # HiGHS's answer is checked in numpy: its feasibility tolerance is absolute, and a
+        # price column of entries far below 1 (players' price units far apart) may be
+        # dropped from its model.
+        x = np.asarray(res.x, dtype=float)
+        g_all = np.concatenate(rhs_ub[1::2]) - tol  # the g_hat of each player, stacked
+        worst = float(np.max(np.abs(np.vstack(blocks_ub[::2]) @ x + g_all)))
+        if worst > tol + 10.0 * _HIGHS["primal_feasibility_tolerance"]:
+            return None
     if res.status == 0:
         return "yes", (
             ("the players' prices agree" if unique else "the multipliers are not unique, but")

@@ -33,8 +33,12 @@ What a verdict means (``tol`` is the relative tolerance given):
 ``"inconclusive"``
     Neither: some player has only a local certificate (nonconvex or unknown
     convexity: a local best response proves nothing globally, and the
-    seeded global search found no better response), or a best response,
-    bound or projection failed. Never read as "equilibrium".
+    seeded global search found no better response); a certificate built on
+    finite differences, or the closed form of a cost declared nonconvex, that
+    no search can challenge (a block beyond ``SEARCH_MAX_SIZE``, a
+    ``CvxpySet``); a finite-difference residual whose descent direction does
+    not lower the cost (a kink); or a best response, bound or projection
+    failed. Never read as "equilibrium".
 
 ``variational`` (games with a shared constraint ``X``): ``"yes"`` only when
 the verdict is "equilibrium" and ``z`` solves VI(F, X), tested by the
@@ -73,9 +77,11 @@ import numpy as np
 
 from gnep.certify import (
     FACE_POINTS_MAX_SIZE,
+    SEARCH_MAX_SIZE,
     PlayerScales,
     certificate_kind,
     convex_gain_bound,
+    empty_at,
     global_search,
     player_scales,
     relative_violation,
@@ -85,7 +91,15 @@ from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
 from gnep.prices import SharedPrices, estimate_prices
-from gnep.verify_vi import _block_residuals, _metric, _unit_project, _variational
+from gnep.search import descent_point, is_feasible_deviation
+from gnep.sets import Polyhedron
+from gnep.verify_vi import (
+    _block_residuals,
+    _metric,
+    _shared_violation,
+    _unit_project,
+    _variational,
+)
 from gnep.vi import free_mask
 
 __all__ = [
@@ -143,7 +157,8 @@ class PlayerReport:
         feasible point ``witness`` (tiny negative round-off clipped to 0).
     feasibility_violation : float
         Violation of ``z_i in S_i(z)`` relative to the set's own size
-        (bounds per coordinate width, rows per their variation over the box).
+        (bounds per coordinate width, rows per their variation over the box);
+        inf when ``S_i(z)`` is empty (:func:`gnep.certify.empty_at`).
     best_response_status : str
         Status of the library's best response (:data:`gnep.merit.BR_STATUSES`).
     best_response : numpy.ndarray
@@ -401,6 +416,8 @@ class _Line:
     residual: float = float("nan")
     merit: float = float("nan")
     searched: bool = False
+    unchallenged: str = ""
+    descent_unconfirmed: bool = False
     unbounded: bool = False
     br_ok: bool = False
     br_status: str = ""
@@ -495,6 +512,11 @@ def verify(
         line = _Line(kind, convex, basis, scales, scales.epsilon(rel),
                      br_status=ni.statuses[k], br_message=ni.messages[k])
         violations[k] = relative_violation(game, k, zz[sl], zz, scales.width)
+        if violations[k] > 0.0 and empty_at(game.players[k].feasible_set, zz,
+                                            game.players[k].size):
+            # No point of S_i(z) at all (R2): measured against the declared box, a loose
+            # bound read the violation 2e-8.
+            violations[k] = float("inf")
         if ni.statuses[k] == "ok":
             line.br_ok = True
             line.gain, line.best_cost, line.witness = (
@@ -526,10 +548,25 @@ def verify(
             _block_residuals(game, zz, F, h, free, weights, lines)
             merit_value = max(line.merit for line in lines)
             residual = max(line.residual for line in lines)
+            if feasible:
+                for k, line in enumerate(lines):
+                    if line.residual > rel and game.players[k].grad is None:
+                        # A central difference at a kink is no gradient (R5): the cost must
+                        # confirm the descent direction, else the residual is no evidence.
+                        found = descent_point(game, k, zz, float(costs[k]), h[game.slices[k]],
+                                              4.0 * line.scales.resolution)
+                        if found is None:
+                            line.descent_unconfirmed = True
+                        else:
+                            _improve(line, float(costs[k]), *found)
 
     verdict, reason = _decide(game, lines, violations, rel, feasible, merit, problems)
+    # Prices are multipliers of X's rows: at a point outside X (player sets that omit a
+    # row of X, R4) they mean nothing, as at a point outside the players' sets.
+    in_shared = not isinstance(game.shared_constraint, Polyhedron) or _shared_violation(
+        game.shared_constraint, zz, np.concatenate([line.scales.width for line in lines])) <= rel
     shared_prices = (estimate_prices(game, zz, F, [line.scales for line in lines], rel, free,
-                                     feasible) if prices else None)
+                                     feasible and in_shared) if prices else None)
     variational, vi_residual, vi_reason = _variational(game, zz, F, verdict, rel, weights, lines,
                                                        shared_prices)
     players = tuple(_player_report(game, k, line, ni, float(costs[k]), violations[k], rel)
@@ -591,9 +628,13 @@ def _certify(
         bounds = []
         for v in points:
             try:
-                bounds.append(convex_gain_bound(
-                    game, k, z, cost_z, v, game.gradient(k, game.with_block(z, k, v)),
-                    line.scales.width))
+                g_v = game.gradient(k, game.with_block(z, k, v))
+                known = line.scales.gradient
+                # The LP for min g^T w over the set, solved already for the cost range.
+                lin = (line.scales.gradient_minimum
+                       if known is not None and np.array_equal(g_v, known) else None)
+                bounds.append(convex_gain_bound(game, k, z, cost_z, v, g_v, line.scales.width,
+                                                linear_min=lin))
             except GNEPError:
                 continue
         line.bound = min(bounds, default=float("nan"))
@@ -619,10 +660,17 @@ def _certify(
     if falsify:
         # Seeded by the player's name, not its position: reordering players changes nothing.
         rng = np.random.default_rng([seed, zlib.crc32(player.name.encode())])
-        found = global_search(game, k, z, rng)
+        found = global_search(game, k, z, rng, width=line.scales.width)
         line.searched = found is not None
         if found is not None:
             _improve(line, cost_z, found[0], found[1])
+        elif (line.convex and player.grad is None) or (
+                not line.convex and line.kind != "local only" and player.convex is False):
+            # Nothing challenged the certificate: a bound from finite differences (F4, R9)
+            # or the closed form of a cost the user declared nonconvex (F9, R10) proves
+            # nothing by itself. (A closed form with convex=None stays the user's claim.)
+            line.unchallenged = ("a finite-difference gradient" if line.convex
+                                 else "the closed form of a cost declared nonconvex")
 
 
 def _convexity_broken(
@@ -653,7 +701,7 @@ def _convexity_broken(
             value = game.cost(k, game.with_block(z, k, v))
         except GNEPError:
             continue
-        if relative_violation(game, k, v, z, line.scales.width) == 0.0:
+        if is_feasible_deviation(game, k, v, z):
             _improve(line, cost_z, v, value)
         if value < cost_z + float(g @ (v - zi)) - slack:
             return [float(x) for x in np.round(v, 6)]
@@ -666,7 +714,8 @@ def _decide(
 ) -> tuple[str, str]:
     names = game.names
     if not feasible:
-        bad = [f"{names[k]} violates its feasible set by {violations[k]:.3g} of its size"
+        bad = [f"{names[k]}'s feasible set is empty at z" if violations[k] == float("inf")
+               else f"{names[k]} violates its feasible set by {violations[k]:.3g} of its size"
                for k in range(len(lines)) if violations[k] > rel]
         return "not an equilibrium", "z is infeasible: " + "; ".join(bad)
     against = [
@@ -679,6 +728,7 @@ def _decide(
         f"{names[k]}'s first-order residual {line.residual:.3g} > {rel:g}"
         for k, line in enumerate(lines)
         if merit and math.isfinite(line.residual) and line.residual > rel
+        and not line.descent_unconfirmed
     ]
     if against or stationary:
         reason = "; ".join(against + stationary)
@@ -689,6 +739,12 @@ def _decide(
             )
         return "not an equilibrium", reason
     unproven = list(problems)
+    unproven += [
+        f"{names[k]}'s first-order residual {line.residual:.3g} > {rel:g} rests on a "
+        "finite-difference gradient, and no step along its descent direction lowers the cost "
+        "(a kink of a nonsmooth cost, where the difference is no gradient)"
+        for k, line in enumerate(lines)
+        if merit and line.descent_unconfirmed and line.residual > rel]
     if merit:
         unproven += [f"{names[k]}'s first-order residual is not finite ({line.residual})"
                      for k, line in enumerate(lines) if not math.isfinite(line.residual)
@@ -700,6 +756,11 @@ def _decide(
             unproven.append(
                 f"{names[k]}: local best response only ({line.basis}; {searched})"
             )
+        elif line.unchallenged:
+            unproven.append(
+                f"{names[k]}: its certificate rests on {line.unchallenged}, and no seeded "
+                f"global search can run on its set ({line.basis}; the search covers boxes and "
+                f"polyhedra of at most {SEARCH_MAX_SIZE} coordinates)")
         elif not _player_certified(line):
             why = "no gain bound within eps" if line.convex else "no checked global best response"
             if not line.br_ok:
@@ -718,7 +779,7 @@ def _witness_text(witness: np.ndarray | None) -> str:
 
 
 def _player_certified(line: _Line) -> bool:
-    if line.kind == "local only":
+    if line.kind == "local only" or line.unchallenged:
         return False
     if math.isfinite(line.bound):
         return line.bound <= line.eps

@@ -1,7 +1,10 @@
 """Red-team tests of gnep.verify and its shared-constraint prices (findings R1-R10).
 
-Each finding is a test asserting the correct behaviour, marked strict ``xfail`` until it is
-fixed (``/work/helpers/redteam_findings.md`` has the reproducers and the suggested fixes).
+Each finding is a test asserting the correct behaviour; they were strict ``xfail`` until
+fixed, and all are fixed now (branch fixverify; the findings, their reproducers and the
+suggested fixes are in the red team's report). A few tests added with the fixes check
+the other side of a fix (a round-off inversion is no empty set, a smooth residual with
+finite differences still refutes, a player in no shared row).
 The other tests are attacks that the verifier withstood; they pin the behaviour. Ground
 truth: hand-derived KKT multipliers and equilibria (stated next to each test), and for the
 slot game the players' problems re-solved by cvxpy from their own data.
@@ -65,10 +68,6 @@ def prices(r):
 
 
 # R1 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R1: the common-price LP has raw prices as "
-                   "unknowns with coefficients 1/unit_ij; HiGHS drops matrix entries <= 1e-9 "
-                   "(and mishandles those >= 1e15), so with both players' costs x1e9 (or "
-                   "x1e-16) the LP is 'infeasible' at the VE")
 @pytest.mark.parametrize("s", [1e-300, 1e-20, 1e9, 1e12, 1e300])
 def test_r1_common_cost_scale_keeps_equal_prices_equal(s):
     # By hand: f_i = s (x_i - 1)^2, x1 + x2 <= 1. At (1/2, 1/2) both prices are
@@ -90,9 +89,6 @@ def test_common_cost_scale_equal_prices_below_the_lp_threshold(s):
 
 
 # R2 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R2: when a player's slice S_i(z) is empty the "
-                   "implied bounds fall back to the declared box, so a loose upper=1e8 makes a "
-                   "200 % violation read 2e-8: 'inconclusive' instead of 'infeasible'")
 def test_r2_point_with_empty_slices_is_infeasible_whatever_the_loose_bound():
     # By hand: x1 + x2 <= 1, x >= 0. At (1.5, 1.5) each slice {v >= 0 : v <= 1 - 1.5} is
     # empty: z is infeasible (z is not in X either: 3 > 1). The redundant upper bound
@@ -125,10 +121,7 @@ def _budget3(grouped):
 
 @pytest.mark.parametrize("grouped", [
     True,
-    pytest.param(False, marks=pytest.mark.xfail(
-        strict=True, reason="redteam R3: 1 - 0.7 - 0.3 = 5.6e-17 makes p3's pinned slice "
-        "[0, 5.6e-17] a set of that width; eps becomes 2e-22 and a round-off gain of 2e-16 "
-        "is reported as 'not an equilibrium'")),
+    False,
 ])
 def test_r3_gne_with_a_player_pinned_by_an_active_row(grouped):
     # By hand: 0.7 + 0.3 == 1.0 exactly in floating point, so at (0.7, 0.3, 0) the budget is
@@ -141,9 +134,6 @@ def test_r3_gne_with_a_player_pinned_by_an_active_row(grouped):
 
 
 # R4 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R4: the KKT override of 'variational' trusts "
-                   "prices that ignore players in no shared row, and never checks z in X: "
-                   "variational 'yes' at a point outside X")
 def test_r4_no_variational_yes_outside_the_shared_set():
     # p0, p1: (x - 1)^2 on the budget x0 + x1 <= 1 (VE (1/2, 1/2)); q: (x - 1.5)^2 on its own
     # Box(0, 2), in no row, while X bounds it by 1. z = (1/2, 1/2, 3/2) is a GNE of the
@@ -159,9 +149,6 @@ def test_r4_no_variational_yes_outside_the_shared_set():
     assert r.variational != "yes"
 
 
-@pytest.mark.xfail(strict=True, reason="redteam R4: with Box player sets that omit the shared "
-                   "row, z = (1, 1) violates X by 100 %; the violated row counts as 'active', "
-                   "prices 0 and 0 are 'equal', and the override says variational 'yes'")
 def test_r4_no_variational_yes_when_z_violates_a_shared_row():
     # f_i = (x_i - 1)^2 on Box(0, 1) each (the budget is not in the players' sets: a game
     # that does not follow the Game docstring, but Game accepts it). By hand (1, 1) is the
@@ -172,12 +159,11 @@ def test_r4_no_variational_yes_when_z_violates_a_shared_row():
     r = _verify(Game(pl, shared_constraint=X), [1.0, 1.0])
     assert r.verdict == "equilibrium"
     assert r.variational != "yes"
+    # and the prices of X's rows at a point outside X mean nothing: not "equal"
+    assert r.prices.status == "not estimated" and r.prices.equal == "inconclusive"
 
 
 # R5 -------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason="redteam R5: at the kink of a convex nonsmooth cost the "
-                   "central difference is a non-zero 'gradient': a first-order residual 0.3 "
-                   "reported as positive evidence (a descent direction) at the true minimizer")
 def test_r5_nonsmooth_convex_minimizer_is_not_refuted():
     # By hand: f = max(2 (x - 0.3), -(x - 0.3)) on [0, 1] is convex with minimum 0 at 0.3;
     # no feasible direction descends there. "inconclusive" would be honest; "not" is false.
@@ -199,10 +185,7 @@ def _narrow_budget():
 
 @pytest.mark.parametrize("d", [
     0.0,
-    pytest.param(1e-8, marks=pytest.mark.xfail(
-        strict=True, reason="redteam R6: a row is 'active' per player (slack <= tol r_ij): "
-        "slack 1e-8 is active for p1 (r = 1) but not for p0 (r = 1e-3), p0's price is set to "
-        "0 and the prices are called unequal while variational says 'yes'")),
+    1e-8,
 ])
 def test_r6_row_active_for_one_player_only_within_tolerance(d):
     # By hand at (u0, 1 - u0): p0 at its upper bound with g0 = -4 needs lam + mu = 4, lam in
@@ -225,9 +208,6 @@ def _strip_player(K=1e8, d=1e-5):
                   convex=True)
 
 
-@pytest.mark.xfail(strict=True, reason="redteam R7: the cost range is sampled at box corners "
-                   "outside the set's rows ((1, 0), (0, 1): cost 1e8), so eps = 100 while the "
-                   "cost varies by ~1 over the set: a 100 % gain is certified")
 def test_r7_cost_range_not_inflated_by_box_corners_outside_the_set():
     # By hand: on the strip (x1 - x2)^2 <= d^2, so f <= 1 + K d^2 = 1.01 there, and f >= 0
     # with f(1/2, 1/2) = 0. At (0, 0) f = 1: the player gains 1, 99 % of its cost's variation
@@ -237,9 +217,6 @@ def test_r7_cost_range_not_inflated_by_box_corners_outside_the_set():
     assert r.verdict == "not an equilibrium"
 
 
-@pytest.mark.xfail(strict=True, reason="redteam R7: the first-order term sum |g_k| w_k of the "
-                   "cost range uses the box widths too: a linear cost K (x1 - x2) across a strip "
-                   "of width d = 1/K gives Delta = 2e8, eps = 200, and a gain of 2 is certified")
 def test_r7_first_order_cost_range_not_inflated_across_a_thin_set():
     # f = K (x1 - x2) + (x1 + x2 - 1)^2 on |x1 - x2| <= d, K d = 1. By hand: over the set
     # K (x1 - x2) is in [-1, 1] and the square in [0, 1], so f varies by at most 3; f(0, 0) = 1
@@ -272,11 +249,7 @@ def _offset_budget(c, w):
 
 @pytest.mark.parametrize(("c", "w"), [
     (0.0, 1.0), (0.0, 1e-2), (1e3, 1e-2), (1e6, 1.0),
-    pytest.param(1e6, 1e-2, marks=pytest.mark.xfail(strict=True, reason="redteam R8: a face "
-                 "point at the implied bound plus its 64-ulp slack (2.8e-8 outside the slice, "
-                 "2.8e-6 of its width) is taken as a feasible witness: false 'not'")),
-    pytest.param(1e8, 1.0, marks=pytest.mark.xfail(strict=True, reason="redteam R8: witness "
-                 "2.8e-6 outside the slice of width 0.5 accepted as feasible: false 'not'")),
+    (1e6, 1e-2), (1e8, 1.0),
 ])
 def test_r8_offset_budget_ve_is_certified_whatever_the_origin(c, w):
     # By hand: at (c + w/2, c + w/2) each slice is [c, c + w/2] and each target c + w lies
@@ -288,15 +261,9 @@ def test_r8_offset_budget_ve_is_certified_whatever_the_origin(c, w):
 
 
 # R9 -------------------------------------------------------------------------------------
-_R9 = pytest.mark.xfail(strict=True, reason="redteam R9: F4's fix (a seeded global search "
-                        "challenging finite-difference certificates) runs on Box sets only; the "
-                        "same interval as a Polyhedron is certified with a gain 2-200x eps")
-
-
 @pytest.mark.parametrize("tol", [1e-6, 1e-8])
 @pytest.mark.parametrize("kind", ["smooth", "kink"])
-@pytest.mark.parametrize("form", ["box", pytest.param("polyhedron", marks=_R9),
-                                  pytest.param("polyhedron+row", marks=_R9)])
+@pytest.mark.parametrize("form", ["box", "polyhedron", "polyhedron+row"])
 def test_r9_fd_gradient_fooled_on_a_polyhedron_no_false_certificate(form, kind, tol):
     from gnep.game import FD_STEP
 
@@ -324,14 +291,8 @@ def test_r9_fd_gradient_fooled_on_a_polyhedron_no_false_certificate(form, kind, 
 
 
 # R10 ------------------------------------------------------------------------------------
-_R10 = pytest.mark.xfail(strict=True, reason="redteam R10: F9's fix (a global search challenging "
-                         "a closed form of a cost not declared convex) runs on Box sets only: "
-                         "on a Polyhedron the wrong closed form is certified, gain 0.36")
-
-
 @pytest.mark.parametrize("convex", [False, None])
-@pytest.mark.parametrize("form", ["box", pytest.param("polyhedron", marks=_R10),
-                                  pytest.param("parametric", marks=_R10)])
+@pytest.mark.parametrize("form", ["box", "polyhedron", "parametric"])
 def test_r10_wrong_closed_form_on_a_polyhedron_not_certified(form, convex):
     # F9's game. f1 = -(x1 - 0.2)^2 + x1 x2 is concave in x1; the "closed form" returns the
     # current x1. By hand at (0.4, 0.4): f1'(0.4) = -0.4 + 0.4 = 0 (a stationary point, the
@@ -617,3 +578,40 @@ def test_slot_game_perturbed_points_no_false_certificate(seed):
                     # cvxpy's answer is within its own tolerance of optimal: 1e-7 slack
                     assert _true_gain(game, j, z) <= r.players[j].tolerance + 1e-7, (k, step, j)
     assert "not an equilibrium" in verdicts  # the perturbations are not all invisible
+
+
+def test_r4_no_variational_yes_from_prices_for_a_player_in_no_shared_row():
+    # p0, p1 on the budget x0 + x1 <= 1 at their VE (1/2, 1/2); q: (x - 1)^2 on its own set
+    # x <= 1/2 (a row X does not have), X bounds it by [0, 1] only. By hand z_q = 1/2 is q's
+    # best response in its own set, so z is a GNE, and z is in X; but over X, q's cost still
+    # descends (to 1): z does not solve VI(F, X). The prices of the budget say nothing of q.
+    pl = [_quad("p0", 0, 1.0, 1.0, Polyhedron(A=[[1.0]], b=lambda z: [1.0 - z[1]], lower=0.0,
+                                              upper=1.0, dim=1)),
+          _quad("p1", 1, 1.0, 1.0, Polyhedron(A=[[1.0]], b=lambda z: [1.0 - z[0]], lower=0.0,
+                                              upper=1.0, dim=1)),
+          _quad("q", 2, 1.0, 1.0, Polyhedron(A=[[1.0]], b=[0.5], lower=0.0, upper=1.0, dim=1))]
+    X = Polyhedron(A=[[1.0, 1.0, 0.0]], b=[1.0], lower=[0, 0, 0], upper=[1, 1, 1])
+    r = _verify(Game(pl, shared_constraint=X), [0.5, 0.5, 0.5])
+    assert r.verdict == "equilibrium"
+    assert r.variational == "no"
+
+
+def test_r2_a_slice_inverted_by_round_off_only_is_not_empty():
+    # x0 + x1 <= 1 on [0, 1]^2, f_i = (x_i - 1)^2 at (1 + 2.2e-16, 0): by hand (1, 0) is a GNE
+    # (p0 at its target, p1 pinned at 0). One ulp above 1, p1's slice [0, 1 - x0] reads
+    # [0, -2.2e-16]: inverted by round-off, not an empty set (contrast R2's [0, -0.5]).
+    x0 = float(np.nextafter(1.0, 2.0))
+    assert 1.0 - x0 < 0.0
+    r = _verify(shared_game([[1, 1]], [1], [1, 1]), [x0, 0.0])
+    assert r.verdict == "equilibrium"
+    assert all(np.isfinite(p.feasibility_violation) for p in r.players)
+
+
+@pytest.mark.parametrize("offset", [1e-5, -1e-4])
+def test_r5_smooth_cost_residual_with_finite_differences_still_refutes(offset):
+    # (x - 0.3)^2 on [0, 1] without a gradient: by hand, at 0.3 + offset the cost descends
+    # toward 0.3; the gain offset^2 is below eps, so only the first-order residual |offset|
+    # (> tol) refutes the point, and the cost itself confirms its descent direction.
+    p = Player("a", 1, lambda z: (z[0] - 0.3) ** 2, Box(0.0, 1.0), convex=True)
+    r = _verify(Game([p]), [0.3 + offset])
+    assert r.verdict == "not an equilibrium" and "first-order residual" in r.reason

@@ -71,6 +71,7 @@ import scipy.sparse
 from gnep.certify import PlayerScales, round_off
 from gnep.exceptions import InvalidInputError
 from gnep.game import Game
+from gnep.results import _jsonable
 from gnep.sets import Box, Polyhedron
 
 __all__ = [
@@ -295,19 +296,6 @@ class SharedPrices:
 def _num(x: float) -> str:
     return "n/a" if math.isnan(x) else f"{x:.4g}"
 
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [_jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    return obj
 
 
 def _not_estimated(name: str, reason: str, unit: np.ndarray, status: str = "not estimated",

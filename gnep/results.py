@@ -34,7 +34,9 @@ raises :class:`~gnep.exceptions.ConvergenceError`.
 from __future__ import annotations
 
 import html
+import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -49,6 +51,21 @@ STATUSES: tuple[str, ...] = (
 
 #: Statuses for which ``solve(..., raise_on_failure=True)`` raises ConvergenceError.
 FAILURE_STATUSES: tuple[str, ...] = ("maxiter", "cycle", "stalled", "diverged", "failed")
+
+
+def _jsonable(obj: Any) -> Any:
+    """numpy arrays -> lists, numpy scalars -> Python, non-finite floats -> None (for JSON)."""
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    return obj
 
 
 def _frozen_array(a: np.ndarray) -> np.ndarray:

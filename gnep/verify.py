@@ -91,6 +91,7 @@ from gnep.exceptions import GNEPError, InvalidInputError
 from gnep.game import Game
 from gnep.merit import _check_tol, _free_gradient, nikaido_isoda
 from gnep.prices import SharedPrices, estimate_prices
+from gnep.results import _jsonable
 from gnep.search import descent_point, is_feasible_deviation
 from gnep.sets import Polyhedron
 from gnep.verify_vi import (
@@ -124,20 +125,6 @@ def _readonly(a: Any) -> np.ndarray:
     out.setflags(write=False)
     return out
 
-
-def _jsonable(obj: Any) -> Any:
-    """numpy arrays -> lists, numpy scalars -> Python, non-finite floats -> None."""
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [_jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    return obj
 
 
 @dataclass(frozen=True)

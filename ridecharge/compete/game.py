@@ -46,7 +46,8 @@ from gnep.exceptions import InvalidInputError
 from ridecharge.assignment import assignment_matrix
 from ridecharge.compete.algorithm import operator_best_response
 from ridecharge.compete.instance import CompeteInstance
-from ridecharge.incentives import ev_best_response, puc_best_response
+from ridecharge.incentives import ev_best_response
+from ridecharge.slot.adapter import puc_player
 
 if TYPE_CHECKING:
     import gnep
@@ -366,58 +367,18 @@ def compete_game(inst: CompeteInstance) -> gnep.Game:
     n_c = lay.n - lay.yc_start
     if n_c:
         first = inst.operators[0]
-        l_lo, l_hi = first.charge_bounds
         L, bmin, bmax = first.loss_target, first.rho_min, first.rho_max
-        S = inst.n_stations
         charge_x = np.concatenate([np.arange(lay.x[k].start + pr.n_rides, lay.x[k].stop)
                                    for k, pr in enumerate(lay.pairs)]).astype(np.intp)
         charge_col = np.concatenate([pr.charge_col for pr in lay.pairs]).astype(np.intp)
         charge_row = np.concatenate([pr.evs[pr.n_rides:] for pr in lay.pairs]).astype(np.intp)
-        station = inst.charge_station[charge_col]
-        G = np.zeros((S, n_c))
-        G[station, np.arange(n_c)] = 1.0
-        G_sparse = sp.csr_array(G)
-        upper_rows = np.flatnonzero(np.isfinite(bmax))
-        lower_rows = np.flatnonzero(np.isfinite(bmin))
-        rhs = np.concatenate([bmax[upper_rows], -bmin[lower_rows]])
         offsets = np.cumsum([0] + [op.n_evs for op in inst.operators])
         op_of = np.concatenate([np.full(pr.size - pr.n_rides, k)
                                 for k, pr in enumerate(lay.pairs)]).astype(np.intp)
-        stacked_row = offsets[op_of] + charge_row
-        m_total = int(offsets[-1])
-        ysl = slice(lay.yc_start, lay.n)
-
-        def x_charge(z: np.ndarray) -> np.ndarray:
-            return z[charge_x]
-
-        def rho_of(z: np.ndarray) -> np.ndarray:
-            return G @ (x_charge(z) * z[ysl])
-
-        def puc_cost(z: np.ndarray) -> float:
-            d = L - rho_of(z)
-            return float(d @ d)
-
-        def puc_grad(z: np.ndarray) -> np.ndarray:
-            return -2.0 * (L - rho_of(z))[station] * x_charge(z)
-
-        def puc_matrix(z: np.ndarray) -> np.ndarray:
-            A = G * x_charge(z)[None, :]
-            return np.vstack([A[upper_rows], -A[lower_rows]])
-
-        def puc_response(z: np.ndarray) -> np.ndarray:
-            xc = np.zeros((m_total, inst.n_charges))
-            xc[stacked_row, charge_col] = np.maximum(x_charge(z), 0.0)
-            y = puc_best_response(xc, inst.charge_station, L, bmin, bmax, l_lo, l_hi)
-            return y[stacked_row, charge_col]
-
-        players.append(gnep.Player(
-            "puc", n_c, puc_cost,
-            gnep.Polyhedron(puc_matrix, rhs, lower=np.full(n_c, l_lo), upper=np.full(n_c, l_hi)),
-            grad=puc_grad, best_response=puc_response,
-            cvxpy_cost=lambda var, z: cp.sum_squares(L - G_sparse @ cp.multiply(x_charge(z), var)),
-            # for fixed x, rho is linear in y_C: a convex quadratic over a polyhedron
-            convex=True,
-        ))
+        players.append(puc_player(
+            charge_x, slice(lay.yc_start, lay.n), inst.charge_station[charge_col], L, bmin,
+            bmax, first.charge_bounds, (int(offsets[-1]), inst.n_charges),
+            offsets[op_of] + charge_row, charge_col, inst.charge_station))
     sizes = [op.n_evs for op in inst.operators]
     return gnep.Game(players, name=f"compete(K={inst.n_operators}, m={sizes}, "
                                    f"q={inst.n_charges})")

@@ -24,7 +24,7 @@ from ridecharge.slot.vector import _pair_incidence, _slot_blocks, slot_unstack, 
 if TYPE_CHECKING:
     import gnep
 
-__all__ = ["slot_game"]
+__all__ = ["puc_player", "slot_game"]
 
 
 def slot_game(
@@ -82,7 +82,6 @@ def slot_game(
     ('rsp', 'evs', 'puc')
     """
     import cvxpy as cp
-    import scipy.sparse as sp
 
     import gnep
 
@@ -108,7 +107,6 @@ def slot_game(
     base_cost = np.concatenate([instance.ride_cost[rr, rj], instance.charge_cost[cr, cj]])
     w = instance.ride_fixed_incentive[rr, rj]
     station = instance.charge_station[cj]
-    S = instance.n_stations
     L = instance.loss_target
     kernel = _kernel(instance)
 
@@ -178,59 +176,112 @@ def slot_game(
 
     # -- puc ---------------------------------------------------------------
     if syc is not None:
-        l_lo, l_hi = instance.charge_bounds
-        G = np.zeros((S, n_c))
-        G[station, np.arange(n_c)] = 1.0
-        G_sparse = sp.csr_array(G)
-        upper_rows = np.flatnonzero(np.isfinite(instance.rho_max))
-        lower_rows = np.flatnonzero(np.isfinite(instance.rho_min))
-        rhs = np.concatenate([instance.rho_max[upper_rows], -instance.rho_min[lower_rows]])
-
-        def x_charge(z: np.ndarray) -> np.ndarray:
-            return z[sx][n_r:]
-
-        def rho_of(z: np.ndarray) -> np.ndarray:
-            return G @ (x_charge(z) * z[syc])
-
-        def puc_cost(z: np.ndarray) -> float:
-            d = L - rho_of(z)
-            return float(d @ d)
-
-        def puc_grad(z: np.ndarray) -> np.ndarray:
-            return -2.0 * (L - rho_of(z))[station] * x_charge(z)
-
-        def puc_matrix(z: np.ndarray) -> np.ndarray:
-            A = G * x_charge(z)[None, :]
-            return np.vstack([A[upper_rows], -A[lower_rows]])
-
-        def puc_response(z: np.ndarray) -> np.ndarray:
-            xc = np.zeros((m, q))
-            xc[cr, cj] = np.maximum(x_charge(z), 0.0)
-            y = puc_best_response(
-                xc, instance.charge_station, L, instance.rho_min, instance.rho_max, l_lo, l_hi
-            )
-            return y[cr, cj]
-
-        def puc_cvxpy(var: Any, z: np.ndarray) -> Any:
-            return cp.sum_squares(L - G_sparse @ cp.multiply(x_charge(z), var))
-
-        players.append(
-            gnep.Player(
-                "puc",
-                n_c,
-                puc_cost,
-                gnep.Polyhedron(
-                    puc_matrix, rhs, lower=np.full(n_c, l_lo), upper=np.full(n_c, l_hi)
-                ),
-                grad=puc_grad,
-                best_response=puc_response,
-                cvxpy_cost=puc_cvxpy,
-                # for fixed x, rho is linear in y_C, so sum_s (L_s - rho_s)^2 is a
-                # convex quadratic, and the set (box and bounds on rho_s) a polyhedron
-                convex=True,
-            )
-        )
+        x_index = np.arange(sx.start + n_r, sx.stop)
+        players.append(puc_player(
+            x_index, syc, station, L, instance.rho_min, instance.rho_max,
+            instance.charge_bounds, (m, q), cr, cj, instance.charge_station))
     return gnep.Game(players, name=f"slot(m={m}, p={p}, q={q})")
+
+
+def puc_player(
+    x_index: np.ndarray,
+    y_block: slice,
+    station: np.ndarray,
+    loss_target: np.ndarray,
+    rho_min: np.ndarray,
+    rho_max: np.ndarray,
+    charge_bounds: tuple[float, float],
+    shape: tuple[int, int],
+    rows: np.ndarray,
+    cols: np.ndarray,
+    charge_station: np.ndarray,
+) -> gnep.Player:
+    """The PUC as a :class:`gnep.Player` over the charge pairs of a stacked vector.
+
+    Shared by :func:`slot_game` (one fleet) and
+    :func:`ridecharge.compete.compete_game` (the pairs of every operator's
+    fleet, stacked): cost ``sum_s (L_s - rho_s)^2`` with ``rho_s = sum x y``
+    over the pairs at ``s``, set ``{l_min <= y <= l_max, b_min,s <= rho_s <=
+    b_max,s}`` (a :class:`gnep.Polyhedron` whose matrix depends on ``x``),
+    best response the canonical minimiser on the dense assignment.
+
+    Parameters
+    ----------
+    x_index : ndarray of int, shape (n_c,)
+        Position in ``z`` of each charge pair's assignment ``x_ij``.
+    y_block : slice
+        The PUC's block of ``z`` (one incentive ``y_ij`` [USD] per charge pair).
+    station : ndarray of int, shape (n_c,)
+        Station of each charge pair.
+    loss_target, rho_min, rho_max : ndarray, shape (S,)
+        ``L_s`` and the bounds on ``rho_s`` [USD].
+    charge_bounds : (float, float)
+        ``(l_min, l_max)`` [USD].
+    shape : (int, int)
+        Shape of the dense assignment the best response reads (EV rows, charge columns).
+    rows, cols : ndarray of int, shape (n_c,)
+        Row and charge column of each pair in that dense assignment.
+    charge_station : ndarray of int, shape (shape[1],)
+        Station of each charge column.
+
+    Returns
+    -------
+    gnep.Player
+        Named ``"puc"``, with gradient, best response and cvxpy cost, ``convex=True``.
+    """
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    import gnep
+
+    n_c = x_index.size
+    l_lo, l_hi = charge_bounds
+    L = loss_target
+    G = np.zeros((L.size, n_c))
+    G[station, np.arange(n_c)] = 1.0
+    G_sparse = sp.csr_array(G)
+    upper_rows = np.flatnonzero(np.isfinite(rho_max))
+    lower_rows = np.flatnonzero(np.isfinite(rho_min))
+    rhs = np.concatenate([rho_max[upper_rows], -rho_min[lower_rows]])
+
+    def x_charge(z: np.ndarray) -> np.ndarray:
+        return z[x_index]
+
+    def rho_of(z: np.ndarray) -> np.ndarray:
+        return G @ (x_charge(z) * z[y_block])
+
+    def puc_cost(z: np.ndarray) -> float:
+        d = L - rho_of(z)
+        return float(d @ d)
+
+    def puc_grad(z: np.ndarray) -> np.ndarray:
+        return -2.0 * (L - rho_of(z))[station] * x_charge(z)
+
+    def puc_matrix(z: np.ndarray) -> np.ndarray:
+        A = G * x_charge(z)[None, :]
+        return np.vstack([A[upper_rows], -A[lower_rows]])
+
+    def puc_response(z: np.ndarray) -> np.ndarray:
+        xc = np.zeros(shape)
+        xc[rows, cols] = np.maximum(x_charge(z), 0.0)
+        y = puc_best_response(xc, charge_station, L, rho_min, rho_max, l_lo, l_hi)
+        return y[rows, cols]
+
+    def puc_cvxpy(var: Any, z: np.ndarray) -> Any:
+        return cp.sum_squares(L - G_sparse @ cp.multiply(x_charge(z), var))
+
+    return gnep.Player(
+        "puc",
+        n_c,
+        puc_cost,
+        gnep.Polyhedron(puc_matrix, rhs, lower=np.full(n_c, l_lo), upper=np.full(n_c, l_hi)),
+        grad=puc_grad,
+        best_response=puc_response,
+        cvxpy_cost=puc_cvxpy,
+        # for fixed x, rho is linear in y_C, so sum_s (L_s - rho_s)^2 is a convex
+        # quadratic, and the set (box and bounds on rho_s) a polyhedron
+        convex=True,
+    )
 
 
 def _gnep_run(

@@ -68,6 +68,7 @@ import numpy as np
 import scipy.optimize
 
 from gnep.exceptions import GNEPError, InvalidInputError
+from gnep.search import block_cost, box_grid, polyhedron_search
 from gnep.sets import Box, CvxpySet, Polyhedron
 
 if TYPE_CHECKING:
@@ -790,8 +791,6 @@ def global_search(
         return lo1, up1
 
     if isinstance(fset, Polyhedron):
-        from gnep.search import polyhedron_search  # it builds on this module: import late
-
         at = z if fset.parametric else None
         if fset.dim == 1 and fset.data(at)["A_eq"].shape[0] == 0:
             iv = interval(fset, at)
@@ -805,16 +804,8 @@ def global_search(
     if box is None:
         return None
     lo, up = box
-    axes = [np.linspace(lo[j], up[j], 9) for j in range(p.size)]
-    grid = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
-    cand = np.vstack([grid, rng.uniform(lo, up, size=(starts, p.size))])
-    sl = game.slices[k]
-    work = z.copy()
-
-    def fun(v: np.ndarray) -> float:
-        work[sl] = v
-        return game.cost(k, work)
-
+    cand = np.vstack([box_grid(lo, up, 9), rng.uniform(lo, up, size=(starts, p.size))])
+    fun = block_cost(game, k, z)
     values = np.array([fun(v) for v in cand])
     best = int(np.argmin(values))
     best_v, best_f = cand[best].copy(), float(values[best])

@@ -24,6 +24,7 @@ an equilibrium, and evidence must be a feasible deviation. Only evidence
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,6 +41,8 @@ if TYPE_CHECKING:
 __all__ = [
     "DESCENT_HALVINGS",
     "HIT_AND_RUN_POINTS",
+    "block_cost",
+    "box_grid",
     "descent_point",
     "inside",
     "is_feasible_deviation",
@@ -52,6 +55,50 @@ HIT_AND_RUN_POINTS: int = 64
 DESCENT_HALVINGS: int = 12
 
 _EPS = float(np.finfo(float).eps)
+
+
+def box_grid(lower: np.ndarray, upper: np.ndarray, points: int) -> np.ndarray:
+    """Every point of the regular grid with ``points`` values per coordinate of a box.
+
+    Parameters
+    ----------
+    lower, upper : numpy.ndarray, shape (n,)
+        Finite bounds of the box [units of each variable].
+    points : int
+        Grid points per coordinate (the ends included).
+
+    Returns
+    -------
+    numpy.ndarray, shape (points**n, n)
+    """
+    axes = [np.linspace(lower[j], upper[j], points) for j in range(lower.size)]
+    return np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+
+
+def block_cost(game: Game, k: int, z: np.ndarray) -> Callable[[np.ndarray], float]:
+    """Player ``k``'s cost as a function of its own block, the others fixed at ``z``.
+
+    Parameters
+    ----------
+    game : Game
+    k : int
+        Player index.
+    z : numpy.ndarray
+        Validated stacked vector (copied: the function does not change it).
+
+    Returns
+    -------
+    callable
+        ``f(v) = cost_k(z with block k replaced by v)``.
+    """
+    sl = game.slices[k]
+    work = z.copy()
+
+    def fun(v: np.ndarray) -> float:
+        work[sl] = v
+        return game.cost(k, work)
+
+    return fun
 
 
 def _dense(a: object) -> np.ndarray:
@@ -215,8 +262,7 @@ def polyhedron_search(
         return None
     sl = game.slices[k]
     span = np.where(up > lo, up - lo, 1.0)
-    axes = [np.linspace(lo[j], up[j], grid_points) for j in range(p.size)]
-    grid = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+    grid = box_grid(lo, up, grid_points)
     cand = [grid[inside(grid, A, b, A_eq, b_eq, lo, up)]]
     zi = z[sl]
     if inside(zi, A, b, A_eq, b_eq, lo, up)[0]:
@@ -228,12 +274,7 @@ def polyhedron_search(
     points = np.vstack(cand)
     if points.shape[0] == 0:
         return None
-    work = z.copy()
-
-    def fun(v: np.ndarray) -> float:
-        work[sl] = v
-        return game.cost(k, work)
-
+    fun = block_cost(game, k, z)
     values = np.array([fun(v) for v in points])
     best = int(np.argmin(values))
     best_v, best_f = points[best].copy(), float(values[best])
